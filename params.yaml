@@ -1,0 +1,140 @@
+# GENERATED from conf/ by `ippal compose` (or `dvc exp run -S ...`). Do not edit by hand:
+# change conf/ or pass overrides, then compose again.
+seed: 0
+num_missions: 10
+iterations:
+- i: 0
+  mission: mission_00
+  model_in: model_00
+  model_out: model_01
+  labelled_before: initial
+  labelled_after: labelled_00
+- i: 1
+  mission: mission_01
+  model_in: model_01
+  model_out: model_02
+  labelled_before: labelled_00
+  labelled_after: labelled_01
+- i: 2
+  mission: mission_02
+  model_in: model_02
+  model_out: model_03
+  labelled_before: labelled_01
+  labelled_after: labelled_02
+- i: 3
+  mission: mission_03
+  model_in: model_03
+  model_out: model_04
+  labelled_before: labelled_02
+  labelled_after: labelled_03
+- i: 4
+  mission: mission_04
+  model_in: model_04
+  model_out: model_05
+  labelled_before: labelled_03
+  labelled_after: labelled_04
+- i: 5
+  mission: mission_05
+  model_in: model_05
+  model_out: model_06
+  labelled_before: labelled_04
+  labelled_after: labelled_05
+- i: 6
+  mission: mission_06
+  model_in: model_06
+  model_out: model_07
+  labelled_before: labelled_05
+  labelled_after: labelled_06
+- i: 7
+  mission: mission_07
+  model_in: model_07
+  model_out: model_08
+  labelled_before: labelled_06
+  labelled_after: labelled_07
+- i: 8
+  mission: mission_08
+  model_in: model_08
+  model_out: model_09
+  labelled_before: labelled_07
+  labelled_after: labelled_08
+- i: 9
+  mission: mission_09
+  model_in: model_09
+  model_out: model_10
+  labelled_before: labelled_08
+  labelled_after: labelled_09
+uav:
+  camera:
+    altitude_m: 25.0
+    fov_deg:
+    - 90.0
+    - 90.0
+    resolution_px:
+    - 64
+    - 64
+    out_of_bounds: clip
+  dynamics:
+    max_velocity_mps: 2.0
+    max_acceleration_mps2: 2.0
+dataset:
+  name: synthetic
+  classes:
+  - impervious
+  - building
+  - low_vegetation
+  - tree
+  - car
+  - clutter
+  colours:
+  - - 255
+    - 255
+    - 255
+  - - 0
+    - 0
+    - 255
+  - - 0
+    - 255
+    - 255
+  - - 0
+    - 255
+    - 0
+  - - 255
+    - 255
+    - 0
+  - - 255
+    - 0
+    - 0
+  ignore_index: 255
+  seed: 0
+  world:
+    synthetic:
+      style: riverton
+      size_px:
+      - 1600
+      - 1600
+      gsd_m: 0.5
+      seed: 0
+  holdout:
+    synthetic:
+      style: riverton
+      size_px:
+      - 1600
+      - 1600
+      gsd_m: 0.5
+      seed: 1
+  pretrain:
+    synthetic:
+      style: ashford
+      size_px:
+      - 1600
+      - 1600
+      gsd_m: 0.5
+      seed: 2
+  sets:
+    pretrain: 400
+    pretrain_val: 64
+    val: 64
+    test: 200
+    test_source: holdout
+    val_fraction: 0.3
+    pretrain_val_fraction: 0.2

@@ -1,0 +1,1 @@
+"""Configuration: composing ``conf/`` into ``params.yaml``, loading it, and typed, validated sections."""

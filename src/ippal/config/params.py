@@ -1,0 +1,33 @@
+"""Loading ``params.yaml`` (what the DVC stages read) with clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ippal.config.resolvers import register_resolvers
+from ippal.core.errors import ConfigError, DataError
+
+
+def load_params(path: str | Path = "params.yaml") -> DictConfig:
+    """Read the composed experiment config; raise :class:`DataError` if missing or malformed."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(path, "params file not found: run `ippal compose` in the project root")
+    register_resolvers()
+    try:
+        cfg = OmegaConf.load(path)
+    except Exception as exc:  # yaml.YAMLError and OmegaConf errors
+        raise DataError(path, f"not valid YAML: {exc}") from None
+    if not isinstance(cfg, DictConfig):
+        raise DataError(path, "expected a mapping at the top level")
+    return cfg
+
+
+def section(cfg: DictConfig, key: str):
+    """``cfg.<key>`` (dotted), raising a :class:`ConfigError` naming the key if it is missing."""
+    node = OmegaConf.select(cfg, key, default=None)
+    if node is None:
+        raise ConfigError(key, None, "a value (the key is missing from params.yaml; compose it again)")
+    return node

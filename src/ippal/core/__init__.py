@@ -1,0 +1,1 @@
+"""Shared basics: error types, atomic output, deterministic seeds and JSON, image sets."""

@@ -1,0 +1,54 @@
+"""Entry-point helper for the stage scripts: load params, run a step, report errors without tracebacks."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from ippal.core.errors import IppalError
+
+Step = Callable[..., object]
+
+
+def quiet_third_party() -> None:
+    """Environment defaults every stage wants: no telemetry, no analytics."""
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    os.environ.setdefault("DO_NOT_TRACK", "true")
+    os.environ.setdefault("DVC_NO_ANALYTICS", "1")
+
+
+def run_stage(step: Step, description: str, with_iteration: bool = False) -> None:
+    """Parse ``--params`` (and ``--iteration``), run ``step(params, root[, iteration])``.
+
+    A :class:`~ippal.core.errors.IppalError` ends the process with its message and exit code 2.
+    """
+    quiet_third_party()
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--params", default="params.yaml", help="composed experiment config")
+    parser.add_argument("--root", default=".", help="project (or job) root holding data/")
+    if with_iteration:
+        parser.add_argument("--iteration", type=int, required=True, help="0-based mission index")
+    args = parser.parse_args()
+    from ippal.config.params import load_params
+
+    started = time.perf_counter()
+    try:
+        params: DictConfig = load_params(args.params)
+        root = Path(args.root).resolve()
+        if with_iteration:
+            step(params, root, args.iteration)
+        else:
+            step(params, root)
+    except IppalError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        print("interrupted: nothing was written; run the stage again to redo it", file=sys.stderr)
+        sys.exit(130)
+    print(f"{description}: done in {time.perf_counter() - started:.1f} s", file=sys.stderr)

@@ -1,0 +1,1 @@
+"""Pictures for people: worlds with legends, maps, flown paths, active-learning curves."""

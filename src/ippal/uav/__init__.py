@@ -1,0 +1,1 @@
+"""The simulated UAV: a downward camera, image capture at a pose, flight time between poses."""

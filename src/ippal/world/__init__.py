@@ -1,0 +1,1 @@
+"""Terrain the UAV flies over: the synthetic generator, orthomosaic loaders, label encodings."""
