@@ -18,3 +18,19 @@ stages:
       - data/sets
       - data/labelled/initial
       - data/pictures/tile_dataset
+  pretrain:
+    cmd: python stages/pretrain.py
+    deps:
+      - stages/pretrain.py
+      - src/ippal/pipeline/pretrain.py
+      - src/ippal/pipeline/common.py
+      - src/ippal/learning
+      - src/ippal/tracking
+      - data/sets/pretrain
+      - data/sets/pretrain_val
+      - data/sets/val
+    params:
+      - model
+      - pretrain
+    outs:
+      - data/models/model_00

@@ -65,7 +65,7 @@ iterations:
   labelled_after: labelled_09
 uav:
   camera:
-    altitude_m: 25.0
+    altitude_m: 16.0
     fov_deg:
     - 90.0
     - 90.0
@@ -76,6 +76,43 @@ uav:
   dynamics:
     max_velocity_mps: 2.0
     max_acceleration_mps2: 2.0
+inference:
+  method: mc_dropout
+  samples: 8
+  chunk_size: 64
+pretrain:
+  seed: 0
+  train:
+    batch_size: 16
+    max_steps: 1000
+    val_every_steps: 100
+    patience: 4
+    lr: 0.005
+    lr_schedule: cosine
+    weight_decay: null
+    augment: true
+    class_weighting: inverse_sqrt
+    accelerator: cpu
+    devices: 1
+    precision: 32-true
+train:
+  batch_size: 8
+  max_steps: 300
+  val_every_steps: 50
+  patience: 3
+  lr: 0.001
+  lr_schedule: cosine
+  weight_decay: null
+  augment: true
+  class_weighting: inverse_sqrt
+  accelerator: cpu
+  devices: 1
+  precision: 32-true
+tracking:
+  enabled: true
+  uri: null
+  experiment: ippal
+  log_models: true
 dataset:
   name: synthetic
   classes:
@@ -133,8 +170,15 @@ dataset:
   sets:
     pretrain: 400
     pretrain_val: 64
-    val: 64
+    val: 100
     test: 200
     test_source: holdout
     val_fraction: 0.3
+    split_block_m: 100.0
     pretrain_val_fraction: 0.2
+model:
+  _target_: ippal.learning.unet.UNet
+  name: unet
+  base: 16
+  dropout: 0.5
+  ensemble_size: 1

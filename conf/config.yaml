@@ -3,6 +3,7 @@
 defaults:
   - _self_
   - dataset: synthetic
+  - model: unet
 
 # Experiment seed: MC-dropout masks, network initialisation for re-training, planners.
 # (dataset.seed fixes the worlds and sets, pretrain.seed the pre-trained network.)
@@ -14,10 +15,54 @@ iterations: ${ippal_iterations:${num_missions}}
 
 uav:
   camera:
-    altitude_m: 25.0          # metres above ground
+    altitude_m: 16.0          # metres above ground (footprint 32 m: 64 px at the world's 0.5 m/px)
     fov_deg: [90.0, 90.0]     # full field-of-view angles (horizontal, vertical)
     resolution_px: [64, 64]   # sensor width, height; multiples of 8
     out_of_bounds: clip       # clip: shift a pose whose footprint leaves the world inside; reject: error
   dynamics:
     max_velocity_mps: 2.0
     max_acceleration_mps2: 2.0
+
+# Predictive distribution used by missions and evaluation (acquisition configs may override it).
+inference:
+  method: mc_dropout      # mc_dropout | ensemble | deterministic
+  samples: 8              # T stochastic passes for MC dropout (an ensemble uses all its members)
+  chunk_size: 64          # images x samples per forward batch (bounds memory)
+
+# Pre-training on the pre-training domain (dataset.pretrain); every re-training starts from it.
+pretrain:
+  seed: 0
+  train:
+    batch_size: 16
+    max_steps: 1000
+    val_every_steps: 100
+    patience: 4
+    lr: 0.005
+    lr_schedule: cosine
+    weight_decay: null    # null: the paper's (1 - p) / (2 N)
+    augment: true
+    class_weighting: inverse_sqrt
+    accelerator: cpu
+    devices: 1
+    precision: 32-true
+
+# Re-training after each mission, on all images labelled so far, from the pre-trained checkpoint.
+train:
+  batch_size: 8
+  max_steps: 300
+  val_every_steps: 50
+  patience: 3
+  lr: 0.001
+  lr_schedule: cosine
+  weight_decay: null
+  augment: true
+  class_weighting: inverse_sqrt
+  accelerator: cpu
+  devices: 1
+  precision: 32-true
+
+tracking:
+  enabled: true
+  uri: null               # null: sqlite:///<project root>/mlflow.db; or http://127.0.0.1:5000 for a server
+  experiment: ippal
+  log_models: true

@@ -46,3 +46,19 @@ def realdata_dir() -> Path:
     if not path.is_dir():
         pytest.skip(f"real data folder {path} not found (set IPPAL_REALDATA to run these tests)")
     return path
+
+
+TINY_TRAINING = [
+    "model.base=8",
+    "pretrain.train.max_steps=20",
+    "pretrain.train.val_every_steps=10",
+    "pretrain.train.batch_size=8",
+    "train.max_steps=10",
+    "train.val_every_steps=5",
+    "inference.samples=3",
+]
+"""Overrides for a few seconds of training."""
+
+
+def tracking_overrides(tmp_path) -> list[str]:
+    return [f"tracking.uri=sqlite:///{tmp_path / 'mlflow.db'}", "tracking.experiment=test"]

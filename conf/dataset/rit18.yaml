@@ -32,6 +32,7 @@ dataset:
     test: 1000
     test_source: flight_world
     val_fraction: 0.3
+    split_block_m: 100.0
     pretrain_val_fraction: 0.2
 uav:
   camera:

@@ -17,8 +17,9 @@ dataset:
   sets:
     pretrain: 400
     pretrain_val: 64
-    val: 64
+    val: 100
     test: 200
     test_source: holdout
     val_fraction: 0.3
+    split_block_m: 100.0
     pretrain_val_fraction: 0.2

@@ -48,9 +48,10 @@ def test_outputs_are_complete(tiled):
 def test_validation_and_test_terrain_do_not_overlap(tiled):
     val = ImageSet.load(Layout(tiled).set("val")).poses
     test = ImageSet.load(Layout(tiled).set("test")).poses
-    half = 25.0  # footprint half width at the default altitude and fov
-    # The holdout world is split across x at 40 %: val footprints left of the cut, test right of it.
-    assert val[:, 0].max() + half <= 0.4 * 160 + 1e-6 <= test[:, 0].min() - half + 1e-6
+    side = 32.0  # footprint side at the default altitude and field of view
+    dx = np.abs(val[:, None, 0] - test[None, :, 0])
+    dy = np.abs(val[:, None, 1] - test[None, :, 1])
+    assert np.all((dx >= side - 1e-6) | (dy >= side - 1e-6)), "a validation and a test footprint overlap"
 
 
 def test_same_seed_gives_byte_identical_outputs(tiled, tmp_path):

@@ -25,7 +25,7 @@ from ippal.core.seeding import rng_for
 from ippal.pipeline.layout import Layout
 from ippal.report.pictures import image_grid, world_picture, write_png
 from ippal.uav.camera import Camera, CameraConfig
-from ippal.uav.survey import Region, split_region, survey, whole
+from ippal.uav.survey import Region, checkerboard, split_region, survey, whole
 from ippal.world.config import DatasetConfig
 from ippal.world.sources import build_worlds
 from ippal.world.world import World
@@ -66,8 +66,10 @@ def run(params: DictConfig, root: Path) -> dict:
     sets_cfg = dataset.sets
     if sets_cfg.test_source == "holdout":
         assert holdout is not None
-        val_region, test_region = split_region(holdout, sets_cfg.val_fraction)
-        val_regions, test_regions = [val_region], [test_region]
+        block = max(sets_cfg.split_block_m, 1.5 * max(camera.footprint_size_m()))
+        val_regions, test_regions = checkerboard(
+            holdout, block, sets_cfg.val_fraction, rng_for(dataset.seed, "sets", "split")
+        )
     else:
         val_regions = test_regions = [whole(flight)]
     train_regions, pval_regions = pretrain_regions(pretrain_worlds, sets_cfg.pretrain_val_fraction)

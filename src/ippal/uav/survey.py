@@ -40,6 +40,32 @@ def split_region(world: World, fraction: float) -> tuple[Region, Region]:
     return Region(world, (0.0, 0.0, w, cut)), Region(world, (0.0, cut, w, h))
 
 
+def checkerboard(
+    world: World,
+    block_m: float,
+    fraction: float,
+    rng: np.random.Generator,
+) -> tuple[list[Region], list[Region]]:
+    """Tile a world into square blocks and assign ``fraction`` of them (at random) to the first list.
+
+    Both lists then spread over the whole world, so validation and test images see the same mix of
+    terrain, yet no footprint straddles two blocks (footprints stay inside their block).
+    """
+    w, h = world.size_m
+    nx, ny = max(1, round(w / block_m)), max(1, round(h / block_m))
+    xs, ys = np.linspace(0.0, w, nx + 1), np.linspace(0.0, h, ny + 1)
+    blocks = [
+        Region(world, (float(xs[i]), float(ys[j]), float(xs[i + 1]), float(ys[j + 1])))
+        for j in range(ny)
+        for i in range(nx)
+    ]
+    order = rng.permutation(len(blocks))
+    k = min(len(blocks) - 1, max(1, round(fraction * len(blocks))))
+    first = sorted(order[:k].tolist())
+    rest = sorted(order[k:].tolist())
+    return [blocks[i] for i in first], [blocks[i] for i in rest]
+
+
 def whole(world: World) -> Region:
     w, h = world.size_m
     return Region(world, (0.0, 0.0, w, h))

@@ -119,6 +119,9 @@ class SetsConfig:
     paper does on Potsdam). ``flight_world``: they are sampled in the flight world (as on RIT-18)."""
     val_fraction: float = 0.3
     """Share of the validation/test terrain reserved for validation images (the rest gives test images)."""
+    split_block_m: float = 100.0
+    """The validation/test terrain is cut into square blocks of this side, each block assigned to
+    validation or test at random, so both sets see the same mix of districts."""
     pretrain_val_fraction: float = 0.2
 
     def __post_init__(self) -> None:
@@ -127,6 +130,7 @@ class SetsConfig:
         check(self.pretrain_val >= 1, self, "pretrain_val", "at least one image")
         check(0 < self.val_fraction < 1, self, "val_fraction", "a fraction in (0, 1)")
         check(0 < self.pretrain_val_fraction < 1, self, "pretrain_val_fraction", "a fraction in (0, 1)")
+        check(self.split_block_m > 0, self, "split_block_m", "a positive block side in metres")
 
 
 @dataclass(frozen=True)

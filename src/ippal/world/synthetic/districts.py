@@ -288,9 +288,9 @@ def paint_old_town(d: District) -> None:
                 kind = ("gable", "flat", "green")[int(rng.choice(3, p=roof_mix))]
                 eave = float(rng.uniform(9, 15))
                 if along_u:
-                    d.building(su + centre, sv, f - 0.2, depth, kind, eave)
+                    d.building(su + centre, sv, f + 0.4, depth, kind, eave)
                 else:
-                    d.building(su, sv + centre, depth, f - 0.2, kind, eave)
+                    d.building(su, sv + centre, depth, f + 0.4, kind, eave)
                 pos += f
     _street_parking(d, us, vs, street, 0.3)
 

@@ -1,0 +1,1 @@
+"""Acquisition functions: per-pixel information scores of an image from a prediction."""

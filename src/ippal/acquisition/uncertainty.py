@@ -1,0 +1,36 @@
+"""Uncertainty-based acquisition: BALD mutual information and predictive entropy."""
+
+from __future__ import annotations
+
+import torch
+
+from ippal.acquisition.base import Acquisition
+from ippal.learning.inference import Prediction, entropy
+
+
+def bald_from_prediction(prediction: Prediction) -> torch.Tensor:
+    """Mutual information between labels and weights (Houlsby et al. 2011; the paper's eq. 3).
+
+    ``I = H[mean_t p_t] - mean_t H[p_t]`` per pixel, in nats; >= 0 by Jensen's inequality (clamped
+    against rounding) and 0 when all T samples agree.
+    """
+    return torch.clamp(entropy(prediction.probs) - prediction.mean_entropy, min=0.0)
+
+
+class BALD(Acquisition):
+    """BALD from MC dropout or an ensemble (needs T >= 2 samples)."""
+
+    def score(self, prediction: Prediction) -> torch.Tensor:
+        if prediction.samples < 2:
+            raise ValueError(
+                "BALD needs a Bayesian prediction with T >= 2 samples (inference.method "
+                "mc_dropout or ensemble); got a single deterministic pass"
+            )
+        return bald_from_prediction(prediction)
+
+
+class PredictiveEntropy(Acquisition):
+    """Entropy of the mean prediction, H[p] <= log K (a deterministic pass suffices)."""
+
+    def score(self, prediction: Prediction) -> torch.Tensor:
+        return entropy(prediction.probs)

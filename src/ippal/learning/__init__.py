@@ -1,0 +1,1 @@
+"""Segmentation networks, Bayesian inference (MC dropout, ensembles), training and metrics."""

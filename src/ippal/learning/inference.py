@@ -1,0 +1,170 @@
+"""Bayesian inference: deterministic passes, MC dropout (T samples as batches) and deep ensembles.
+
+All three return a :class:`Prediction` with what the acquisition functions need from the T samples,
+without keeping the T probability tensors: the mean class probabilities, the mean over samples of
+the per-sample entropy (so BALD = H[mean] - mean H needs no second pass), and the encoder features.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from ippal.config.schema import check
+
+EPS = 1e-8
+Method = Literal["deterministic", "mc_dropout", "ensemble"]
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    """The ``inference`` section: how predictive distributions are formed."""
+
+    method: Method = "mc_dropout"
+    samples: int = 8
+    """T for MC dropout (an ensemble uses all of its members)."""
+    chunk_size: int = 64
+    """Images x samples per forward batch; bounds memory at paper scale."""
+
+    def __post_init__(self) -> None:
+        check(
+            self.method != "mc_dropout" or self.samples >= 2,
+            self,
+            "samples",
+            "T >= 2 samples for MC dropout (use method 'deterministic' for a single pass)",
+        )
+        check(self.chunk_size >= 1, self, "chunk_size", "a positive batch size")
+
+
+@dataclass
+class Prediction:
+    """Per-pixel predictive statistics of a batch.
+
+    Attributes:
+        probs: (B, K, H, W) mean class probabilities.
+        mean_entropy: (B, H, W) mean over samples of each sample's entropy (nats); equals the entropy
+            of ``probs`` for a single deterministic pass.
+        features: (B, C, H/8, W/8) encoder features of a deterministic pass, or None.
+        samples: T, the number of stochastic passes or ensemble members (1 for deterministic).
+    """
+
+    probs: torch.Tensor
+    mean_entropy: torch.Tensor
+    features: torch.Tensor | None
+    samples: int
+
+    @property
+    def labels(self) -> torch.Tensor:
+        """(B, H, W) arg-max class."""
+        return self.probs.argmax(1)
+
+
+def entropy(probs: torch.Tensor, dim: int = 1) -> torch.Tensor:
+    """Shannon entropy in nats along ``dim``."""
+    return -(probs * torch.log(probs + EPS)).sum(dim)
+
+
+def to_input(images: np.ndarray | torch.Tensor, device: torch.device | str = "cpu") -> torch.Tensor:
+    """uint8 (B, H, W, 3) RGB -> float (B, 3, H, W) in [0, 1]."""
+    t = torch.as_tensor(images)
+    if t.dtype == torch.uint8:
+        t = t.permute(0, 3, 1, 2).float().div_(255.0)
+    return t.to(device)
+
+
+@contextlib.contextmanager
+def mc_dropout_mode(model: nn.Module) -> Iterator[nn.Module]:
+    """Evaluation mode (BatchNorm uses running statistics) with dropout layers sampling."""
+    was_training = model.training
+    model.eval()
+    dropouts = [m for m in model.modules() if isinstance(m, nn.modules.dropout._DropoutNd)]
+    for m in dropouts:
+        m.train()
+    try:
+        yield model
+    finally:
+        model.train(was_training)
+        if not was_training:
+            for m in dropouts:
+                m.eval()
+
+
+def has_dropout(model: nn.Module) -> bool:
+    return any(isinstance(m, nn.modules.dropout._DropoutNd) and m.p > 0 for m in model.modules())
+
+
+@torch.inference_mode()
+def _accumulate(forward, x: torch.Tensor, repeats: int, chunk: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mean probabilities and mean entropies of ``repeats`` passes of ``forward`` over every image.
+
+    Each forward batch holds at most ``chunk`` images x repeats (the repeats of an image are adjacent,
+    so Dropout2d draws an independent mask for each).
+    """
+    images_per_batch = max(1, chunk // repeats)
+    probs_out, entropy_out = [], []
+    for start in range(0, x.shape[0], images_per_batch):
+        xs = x[start : start + images_per_batch]
+        n = xs.shape[0]
+        repeats_per_pass = max(1, min(repeats, chunk // n))
+        prob_sum: torch.Tensor | float = 0.0
+        entropy_sum: torch.Tensor | float = 0.0
+        for done in range(0, repeats, repeats_per_pass):
+            r = min(repeats_per_pass, repeats - done)
+            p = torch.softmax(forward(xs.repeat_interleave(r, dim=0)).float(), dim=1)
+            p = p.view(n, r, *p.shape[1:])
+            prob_sum = prob_sum + p.sum(1)
+            entropy_sum = entropy_sum + entropy(p, dim=2).sum(1)
+        probs_out.append(prob_sum / repeats)
+        entropy_out.append(entropy_sum / repeats)
+    return torch.cat(probs_out), torch.cat(entropy_out)
+
+
+@torch.inference_mode()
+def encoder_features(model: nn.Module, x: torch.Tensor, chunk: int = 64) -> torch.Tensor:
+    """Deterministic encoder features (B, C, H/8, W/8)."""
+    was_training = model.training
+    model.eval()
+    try:
+        return torch.cat([model.encode(x[i : i + chunk]) for i in range(0, x.shape[0], chunk)])
+    finally:
+        model.train(was_training)
+
+
+def predict(
+    members: Sequence[nn.Module],
+    images: np.ndarray | torch.Tensor,
+    config: InferenceConfig,
+    want_features: bool = False,
+    device: torch.device | str = "cpu",
+) -> Prediction:
+    """Predictive statistics of ``images`` (uint8 (B, H, W, 3) or float (B, 3, H, W)).
+
+    ``mc_dropout`` uses the first member with dropout sampling, ``ensemble`` all members (one
+    deterministic pass each), ``deterministic`` one pass of the first member.
+    """
+    x = to_input(images, device)
+    if config.method == "ensemble":
+        if len(members) < 2:
+            raise ValueError(f"inference method 'ensemble' needs at least 2 members, got {len(members)}")
+        sums = [_accumulate(m.eval(), x, 1, config.chunk_size) for m in members]
+        probs = sum(s[0] for s in sums) / len(members)
+        mean_entropy = sum(s[1] for s in sums) / len(members)
+        samples = len(members)
+    elif config.method == "mc_dropout":
+        model = members[0]
+        if not has_dropout(model):
+            raise ValueError("inference method 'mc_dropout' needs a network with dropout (model.dropout > 0)")
+        with mc_dropout_mode(model):
+            probs, mean_entropy = _accumulate(model, x, config.samples, config.chunk_size)
+        samples = config.samples
+    else:
+        probs, mean_entropy = _accumulate(members[0].eval(), x, 1, config.chunk_size)
+        samples = 1
+    features = encoder_features(members[0], x, config.chunk_size) if want_features else None
+    return Prediction(probs, mean_entropy, features, samples)

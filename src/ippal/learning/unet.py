@@ -1,0 +1,74 @@
+"""A small U-Net with channel dropout for MC-dropout inference (a second architecture).
+
+Dropout2d follows the double convolutions of the two deepest encoder levels, the bottleneck and the
+two deepest decoder levels; the full-resolution skip path stays deterministic. Measured on held-out
+images of the training domain (docs/learning.md), this placement with p = 0.5 ranks misclassified
+pixels above correct ones best (BALD AUROC 0.77) and trains as well as less dropout; dropout on every
+level adds noise that is not epistemic (AUROC 0.57 at p = 0.3).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+def _double_conv(cin: int, cout: int, dropout: float) -> nn.Sequential:
+    layers: list[nn.Module] = [
+        nn.Conv2d(cin, cout, 3, padding=1, bias=False),
+        nn.BatchNorm2d(cout),
+        nn.ReLU(inplace=True),
+        nn.Conv2d(cout, cout, 3, padding=1, bias=False),
+        nn.BatchNorm2d(cout),
+        nn.ReLU(inplace=True),
+    ]
+    if dropout > 0:
+        layers.append(nn.Dropout2d(dropout))
+    return nn.Sequential(*layers)
+
+
+class UNet(nn.Module):
+    """Four resolution levels (1, 1/2, 1/4, 1/8); ``base`` channels at full resolution.
+
+    Input ``(B, 3, H, W)`` with H, W divisible by 8; output logits ``(B, K, H, W)``. The bottleneck
+    (``base * 8`` channels at 1/8 resolution) serves as the feature map for novelty scores.
+    """
+
+    feature_stride = 8
+
+    def __init__(self, num_classes: int, base: int = 16, dropout: float = 0.3) -> None:
+        super().__init__()
+        b = base
+        self.feature_channels = 8 * b
+        self.enc1 = _double_conv(3, b, 0.0)
+        self.enc2 = _double_conv(b, 2 * b, 0.0)
+        self.enc3 = _double_conv(2 * b, 4 * b, dropout)
+        self.bottleneck = _double_conv(4 * b, 8 * b, dropout)
+        self.up3 = nn.ConvTranspose2d(8 * b, 4 * b, 2, stride=2)
+        self.dec3 = _double_conv(8 * b, 4 * b, dropout)
+        self.up2 = nn.ConvTranspose2d(4 * b, 2 * b, 2, stride=2)
+        self.dec2 = _double_conv(4 * b, 2 * b, dropout)
+        self.up1 = nn.ConvTranspose2d(2 * b, b, 2, stride=2)
+        self.dec1 = _double_conv(2 * b, b, 0.0)
+        self.classifier = nn.Conv2d(b, num_classes, 1)
+
+    def _encode(self, x: torch.Tensor) -> tuple[torch.Tensor, tuple[torch.Tensor, ...]]:
+        e1 = self.enc1(x)
+        e2 = self.enc2(F.max_pool2d(e1, 2))
+        e3 = self.enc3(F.max_pool2d(e2, 2))
+        return self.bottleneck(F.max_pool2d(e3, 2)), (e1, e2, e3)
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """Bottleneck features ``(B, 8 * base, H/8, W/8)``."""
+        return self._encode(x)[0]
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        z, (e1, e2, e3) = self._encode(x)
+        d3 = self.dec3(torch.cat([self.up3(z), e3], 1))
+        d2 = self.dec2(torch.cat([self.up2(d3), e2], 1))
+        d1 = self.dec1(torch.cat([self.up1(d2), e1], 1))
+        return self.classifier(d1)
+
+    def replace_classifier(self, num_classes: int) -> None:
+        self.classifier = nn.Conv2d(self.classifier.in_channels, num_classes, 1)
