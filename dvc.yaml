@@ -1,6 +1,6 @@
 # The experiment as a DVC pipeline. Paths follow ippal.pipeline.layout; per-iteration names come from
-# `iterations` in params.yaml (composed from conf/ by `ippal compose`). tests/test_dvc_yaml.py keeps
-# this file and the code in agreement.
+# `iterations` in params.yaml (composed from conf/ by `ippal compose`, generated from num_missions).
+# tests/test_dvc_yaml.py keeps this file and the code in agreement.
 stages:
   tile_dataset:
     cmd: python stages/tile_dataset.py
@@ -17,7 +17,9 @@ stages:
       - data/world
       - data/sets
       - data/labelled/initial
+    plots:
       - data/pictures/tile_dataset
+
   pretrain:
     cmd: python stages/pretrain.py
     deps:
@@ -25,7 +27,6 @@ stages:
       - src/ippal/pipeline/pretrain.py
       - src/ippal/pipeline/common.py
       - src/ippal/learning
-      - src/ippal/tracking
       - data/sets/pretrain
       - data/sets/pretrain_val
       - data/sets/val
@@ -34,3 +35,107 @@ stages:
       - pretrain
     outs:
       - data/models/model_00
+
+  mission:
+    foreach: ${iterations}
+    do:
+      cmd: python stages/mission.py --iteration ${item.i}
+      deps:
+        - stages/mission.py
+        - src/ippal/pipeline/mission.py
+        - src/ippal/mission
+        - src/ippal/planning
+        - src/ippal/mapping
+        - src/ippal/acquisition
+        - src/ippal/learning/inference.py
+        - data/world
+        - data/sets/pretrain
+        - data/models/${item.model_in}
+        - data/labelled/${item.labelled_before}
+      params:
+        - seed
+        - uav
+        - mission
+        - mapping
+        - planner
+        - acquisition
+        - inference
+        - model
+      outs:
+        - data/missions/${item.mission}
+      plots:
+        - data/pictures/${item.mission}
+
+  label:
+    foreach: ${iterations}
+    do:
+      cmd: python stages/label.py --iteration ${item.i}
+      deps:
+        - stages/label.py
+        - src/ippal/pipeline/label.py
+        - src/ippal/labelling
+        - data/world
+        - data/missions/${item.mission}
+        - data/labelled/${item.labelled_before}
+      params:
+        - labelling
+        - uav.camera
+      outs:
+        - data/labelled/${item.labelled_after}
+
+  retrain:
+    foreach: ${iterations}
+    do:
+      cmd: python stages/retrain.py --iteration ${item.i}
+      deps:
+        - stages/retrain.py
+        - src/ippal/pipeline/retrain.py
+        - src/ippal/learning
+        - data/models/model_00
+        - data/labelled/${item.labelled_after}
+        - data/sets/val
+      params:
+        - seed
+        - model
+        - train
+      outs:
+        - data/models/${item.model_out}
+
+  evaluate:
+    cmd: python stages/evaluate.py
+    deps:
+      - stages/evaluate.py
+      - src/ippal/pipeline/evaluate.py
+      - src/ippal/report/curves.py
+      - data/models
+      - data/sets/test
+    params:
+      - num_missions
+      - inference
+      - evaluation
+    metrics:
+      - metrics/summary.json:
+          cache: false
+      - metrics/evaluation.json:
+          cache: false
+    outs:
+      - plots/active_learning.csv:
+          cache: false
+      - plots/per_class_iou.csv:
+          cache: false
+      - plots/active_learning.png:
+          cache: false
+
+# What `dvc plots show` draws (the PNGs render offline; the CSV plots use Vega from a CDN).
+plots:
+  - plots/active_learning.png
+  - Active learning on the test set:
+      template: linear
+      x: labelled_images
+      y:
+        plots/active_learning.csv: [miou, accuracy, f1]
+  - Per-class IoU:
+      template: linear
+      x: labelled_images
+      y:
+        plots/per_class_iou.csv: [impervious, building, low_vegetation, tree, car, clutter]

@@ -63,6 +63,23 @@ iterations:
   model_out: model_10
   labelled_before: labelled_08
   labelled_after: labelled_09
+mission:
+  budget_s: 600.0
+  start: top_left
+  capture_time_s: 0.0
+  max_images: 1000
+mapping:
+  cell_m: 1.0
+  informed_prior: true
+  sensor_rate_hz: 0.0
+  store_dtype: float16
+labelling:
+  mode: oracle
+  folder: labelling
+  label_format: colour
+evaluation:
+  inference: null
+  ece_bins: 20
 uav:
   camera:
     altitude_m: 16.0
@@ -100,7 +117,7 @@ train:
   max_steps: 300
   val_every_steps: 50
   patience: 3
-  lr: 0.001
+  lr: 0.003
   lr_schedule: cosine
   weight_decay: null
   augment: true
@@ -182,3 +199,15 @@ model:
   base: 16
   dropout: 0.5
   ensemble_size: 1
+acquisition:
+  _target_: ippal.acquisition.uncertainty.BALD
+  name: bald_mc
+  unobserved_prior: 0.1
+planner:
+  _target_: ippal.planning.coverage.CoveragePlanner
+  name: coverage
+  step_fp:
+  - 0.5
+  - 0.83
+  - 1.17
+  alternate: true

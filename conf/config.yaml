@@ -4,6 +4,8 @@ defaults:
   - _self_
   - dataset: synthetic
   - model: unet
+  - acquisition: bald_mc
+  - planner: coverage
 
 # Experiment seed: MC-dropout masks, network initialisation for re-training, planners.
 # (dataset.seed fixes the worlds and sets, pretrain.seed the pre-trained network.)
@@ -12,6 +14,27 @@ seed: 0
 # Active-learning iterations: mission -> label -> retrain, chained by DVC's foreach over `iterations`.
 num_missions: 10
 iterations: ${ippal_iterations:${num_missions}}
+
+mission:
+  budget_s: 600.0         # flight-time budget per mission (s)
+  start: top_left         # a corner (top_left, top_right, bottom_left, bottom_right, centre) or [x, y] m
+  capture_time_s: 0.0     # time to take one image (s); 0 as in the paper
+  max_images: 1000
+
+mapping:
+  cell_m: 1.0             # map cell side (m); may be coarser than the world's 0.5 m pixels
+  informed_prior: true    # re-fuse earlier images with the current model before each mission
+  sensor_rate_hz: 0.0     # > 0: also map (not collect) images taken between waypoints at this rate
+  store_dtype: float16    # log-odds on disk
+
+labelling:
+  mode: oracle            # oracle: ground truth of the world; human: export, label, import
+  folder: labelling
+  label_format: colour    # human mode: colour-coded (dataset colours, black = ignore) or index PNGs
+
+evaluation:
+  inference: null         # null: the experiment's inference; or e.g. {method: deterministic}
+  ece_bins: 20
 
 uav:
   camera:
@@ -52,7 +75,7 @@ train:
   max_steps: 300
   val_every_steps: 50
   patience: 3
-  lr: 0.001
+  lr: 0.003
   lr_schedule: cosine
   weight_decay: null
   augment: true

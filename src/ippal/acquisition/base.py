@@ -19,9 +19,16 @@ class Acquisition(ABC):
     """
 
     needs_features: ClassVar[bool] = False
+    default_prior: ClassVar[float] = 0.1
+    layer: ClassVar[str] = "uncertainty"
+    """Name of the terrain-map layer its scores are fused into."""
 
-    def __init__(self, unobserved_prior: float = 0.1) -> None:
-        self.unobserved_prior = float(unobserved_prior)
+    def __init__(self, unobserved_prior: float | None = None) -> None:
+        self.unobserved_prior = None if unobserved_prior is None else float(unobserved_prior)
+
+    def prior_for(self, num_classes: int) -> float:
+        """The configured unobserved-cell score, or this function's default for ``num_classes``."""
+        return self.default_prior if self.unobserved_prior is None else self.unobserved_prior
 
     @abstractmethod
     def score(self, prediction: Prediction) -> torch.Tensor:

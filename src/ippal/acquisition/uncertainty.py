@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from ippal.acquisition.base import Acquisition
@@ -34,3 +36,7 @@ class PredictiveEntropy(Acquisition):
 
     def score(self, prediction: Prediction) -> torch.Tensor:
         return entropy(prediction.probs)
+
+    def prior_for(self, num_classes: int) -> float:
+        """Default: log K, the entropy of a uniform prediction (what an unobserved cell holds)."""
+        return math.log(num_classes) if self.unobserved_prior is None else self.unobserved_prior

@@ -261,6 +261,7 @@ def fit(
     class_names = list(checkpoint.classes)
     for k, network in enumerate(checkpoint.members):
         member_seed = seed + 7919 * k
+        network.train()
         pl.seed_everything(member_seed, workers=True, verbose=False)
         loader_gen = torch.Generator().manual_seed(member_seed)
         train_loader = torch.utils.data.DataLoader(

@@ -47,9 +47,14 @@ def evaluate_checkpoint(
     ignore_index: int,
     bins: int = 20,
     batch: int = 32,
+    seed: int = 0,
 ) -> dict[str, Any]:
-    """Metrics of ``checkpoint`` on a labelled set under ``inference`` (MC dropout, ensemble, ...)."""
+    """Metrics of ``checkpoint`` on a labelled set under ``inference`` (MC dropout, ensemble, ...).
+
+    MC-dropout masks are drawn from ``seed``, so that the same model always gives the same metrics.
+    """
     assert image_set.labels is not None
+    torch.manual_seed(seed)
     metrics = SegmentationMetrics(checkpoint.num_classes, ignore_index, bins)
     for start in range(0, len(image_set), batch):
         pred = predict(checkpoint.members, image_set.images[start : start + batch], inference)

@@ -56,6 +56,9 @@ class Layout:
     def mission(self, index: int) -> Path:
         return self.missions / mission_name(index)
 
+    def mission_pictures(self, index: int) -> Path:
+        return self.pictures / mission_name(index)
+
     @property
     def metrics(self) -> Path:
         return self.root / "metrics"

@@ -67,7 +67,6 @@ def run(params: DictConfig, root: Path) -> dict:
         metrics = {
             "train_images": len(train_set),
             "steps": result.steps,
-            "seconds": round(result.seconds, 1),
             "pretrain_val": own,
             "pretrain_val_constant_baseline": constant_baseline(
                 train_set.labels, val_set, source_classes.num_classes, source_classes.ignore_index, source_classes.names
@@ -90,10 +89,10 @@ def run(params: DictConfig, root: Path) -> dict:
             write_json(tmp / "metrics.json", metrics)
             write_json(tmp / "history.json", result.history)
         if run is not None:
-            run.log_metrics(_flat_scores(metrics))
+            run.log_metrics({**_flat_scores(metrics), "seconds": result.seconds})
             if tracker.cfg.log_models:
                 run.log_artifacts(layout.model(0), "model")
-    print(_summary(metrics))
+    print(_summary(metrics, result.seconds))
     return metrics
 
 
@@ -108,10 +107,10 @@ def _flat_scores(metrics: dict) -> dict[str, float]:
     return out
 
 
-def _summary(metrics: dict) -> str:
+def _summary(metrics: dict, seconds: float) -> str:
     own, base = metrics["pretrain_val"], metrics["pretrain_val_constant_baseline"]
     lines = [
-        f"pre-trained on {metrics['train_images']} images, {metrics['steps']} steps, {metrics['seconds']} s",
+        f"pre-trained on {metrics['train_images']} images, {metrics['steps']} steps, {seconds:.1f} s",
         f"  own domain  mIoU {own['miou']:.3f}  accuracy {own['accuracy']:.3f}   "
         f"(constant '{base['class']}': mIoU {base['miou']:.3f}, accuracy {base['accuracy']:.3f})",
     ]

@@ -1,0 +1,23 @@
+"""The ``labelling`` config section."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from ippal.config.schema import check
+
+
+@dataclass(frozen=True)
+class LabellingConfig:
+    mode: Literal["oracle", "human"] = "oracle"
+    """oracle: labels from the world's ground truth at the imaged poses; human: a person labels the
+    exported images (see docs/labelling.md)."""
+    folder: str = "labelling"
+    """Human mode: where images are exported and label PNGs are expected (relative to the project)."""
+    label_format: Literal["colour", "index"] = "colour"
+    """Human mode: label PNGs colour-coded with the dataset's class colours (black = ignore), or
+    grey index images (class index, 255 = ignore)."""
+
+    def __post_init__(self) -> None:
+        check(bool(self.folder), self, "folder", "a folder path")

@@ -1,0 +1,1 @@
+"""Probabilistic terrain maps: semantic log-odds, acquisition running means, hit and training counts."""

@@ -1,0 +1,165 @@
+"""The mission loop: image, predict, fuse, plan, fly, until the budget is spent.
+
+Every image taken at a planned pose is a training image (as in the paper, the start pose too).
+With a continuous sensor stream, images between waypoints are mapped but not kept for training.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ippal.core.errors import IppalError
+from ippal.mapping.terrain import Observation, TerrainMap
+from ippal.mission.config import MissionConfig
+from ippal.mission.perception import Perception
+from ippal.planning.base import MissionContext, Planner, PlannerState
+from ippal.uav.camera import Camera
+from ippal.uav.flight import flight_time
+from ippal.world.world import World
+
+
+@dataclass
+class FlightLog:
+    """What happened: imaged poses (N, 3), the images, per-leg costs and per-decision planning times."""
+
+    poses: list[np.ndarray] = field(default_factory=list)
+    images: list[np.ndarray] = field(default_factory=list)
+    budget_left_s: list[float] = field(default_factory=list)
+    leg_costs_s: list[float] = field(default_factory=list)
+    plan_ms: list[float] = field(default_factory=list)
+    stream_images: int = 0
+    stop_reason: str = ""
+
+    @property
+    def path_length_m(self) -> float:
+        p = np.asarray(self.poses)
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def start_pose(cfg: MissionConfig, camera: Camera, world: World) -> np.ndarray:
+    """The configured start pose; an explicit [x, y] outside the world is an error."""
+    z = camera.config.altitude_m
+    x0, y0, x1, y1 = camera.pose_bounds(world.size_m)
+    if isinstance(cfg.start, str):
+        x = {"top_left": x0, "bottom_left": x0, "top_right": x1, "bottom_right": x1, "centre": 0.5 * (x0 + x1)}
+        y = {"top_left": y0, "top_right": y0, "bottom_left": y1, "bottom_right": y1, "centre": 0.5 * (y0 + y1)}
+        return np.array([x[cfg.start], y[cfg.start], z])
+    sx, sy = (float(v) for v in cfg.start)
+    w, h = world.size_m
+    if not (0 <= sx <= w and 0 <= sy <= h):
+        raise IppalError(
+            f"config key 'mission.start' = [{sx}, {sy}]: the start pose lies outside the world "
+            f"(x in [0, {w:.1f}] m, y in [0, {h:.1f}] m)"
+        )
+    _, used = camera.footprint((sx, sy, z), world.gsd_m, world.size_px)  # clip or reject per uav.camera
+    return used
+
+
+def fly(
+    world: World,
+    camera: Camera,
+    context: MissionContext,
+    planner: Planner,
+    perception: Perception,
+    tmap: TerrainMap,
+    cfg: MissionConfig,
+    score_name: str,
+    unobserved_prior: float,
+    sensor_rate_hz: float = 0.0,
+    label: str = "mission",
+) -> FlightLog:
+    """Fly one mission; fuses into ``tmap`` in place and returns the log."""
+    log = FlightLog()
+    pose = start_pose(cfg, camera, world)
+    budget = cfg.budget_s
+    footprint = camera.footprint_size_m()
+    planner.reset(context)
+    tty = sys.stderr.isatty()
+    while True:
+        budget -= cfg.capture_time_s
+        image, _, used = camera.capture(world, pose)
+        percept = perception.observe(image[None])[0]
+        rect = context.grid.footprint(used[0], used[1], footprint)
+        tmap.fuse(Observation(rect, percept.probs, {score_name: percept.scores}, training=True))
+        if percept.features is not None and hasattr(perception.acquisition, "add_training_features"):
+            perception.acquisition.add_training_features(percept.features[None])
+        log.poses.append(used)
+        log.images.append(image)
+        log.budget_left_s.append(budget)
+        if tty:
+            print(
+                f"\r{label}: {len(log.poses):4d} images, {budget:7.1f} s of {cfg.budget_s:.0f} s left",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+        if len(log.poses) >= cfg.max_images:
+            log.stop_reason = f"max_images ({cfg.max_images}) reached"
+            break
+        state = PlannerState(
+            used, budget - cfg.capture_time_s, tmap, score_name, unobserved_prior, percept.scores, len(log.poses) - 1
+        )
+        started = time.perf_counter()
+        goal = planner.next_pose(state)
+        log.plan_ms.append((time.perf_counter() - started) * 1000.0)
+        if goal is None:
+            log.stop_reason = "planner ended the mission (nothing affordable or pattern complete)"
+            break
+        goal = np.asarray(goal, dtype=float)
+        cost = float(flight_time(used, goal, context.dynamics))
+        x_lo, y_lo, x_hi, y_hi = context.bounds
+        if not (x_lo - 1e-6 <= goal[0] <= x_hi + 1e-6 and y_lo - 1e-6 <= goal[1] <= y_hi + 1e-6):
+            raise IppalError(
+                f"planner '{planner.name}' returned pose {goal.round(3).tolist()} outside the "
+                f"bounds x in [{x_lo:.2f}, {x_hi:.2f}], y in [{y_lo:.2f}, {y_hi:.2f}] (a planner bug)"
+            )
+        if cost > state.budget_s + 1e-9:
+            raise IppalError(
+                f"planner '{planner.name}' returned a leg of {cost:.2f} s with {state.budget_s:.2f} s "
+                f"of budget left (a planner bug)"
+            )
+        if sensor_rate_hz > 0:
+            log.stream_images += _stream(
+                world, camera, context, perception, tmap, used, goal, sensor_rate_hz, score_name, footprint
+            )
+        log.leg_costs_s.append(cost)
+        budget -= cost
+        pose = goal
+        if budget < cfg.capture_time_s:
+            log.stop_reason = "budget spent"
+            break
+    if tty:
+        print(file=sys.stderr)
+    return log
+
+
+def _stream(
+    world: World,
+    camera: Camera,
+    context: MissionContext,
+    perception: Perception,
+    tmap: TerrainMap,
+    start: np.ndarray,
+    goal: np.ndarray,
+    rate_hz: float,
+    score_name: str,
+    footprint: tuple[float, float],
+) -> int:
+    """Map (not collect) images taken every v_max / rate metres along the leg, end points excluded."""
+    spacing = context.dynamics.max_velocity_mps / rate_hz
+    length = float(np.linalg.norm(goal - start))
+    n = max(0, math.ceil(length / spacing) - 1)
+    if n == 0:
+        return 0
+    fractions = np.arange(1, n + 1) / (n + 1)
+    poses = start[None] + fractions[:, None] * (goal - start)[None]
+    images = np.stack([camera.capture(world, p)[0] for p in poses])
+    for p, percept in zip(poses, perception.observe(images), strict=True):
+        rect = context.grid.footprint(p[0], p[1], footprint)
+        tmap.fuse(Observation(rect, percept.probs, {score_name: percept.scores}, training=False))
+    return n

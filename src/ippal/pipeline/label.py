@@ -1,0 +1,50 @@
+"""Step ``label@i``: label the images of mission i and append them to the labelled set.
+
+Output ``data/labelled/labelled_ii/``: every image labelled so far (missions 0..i), cumulative, so that
+re-training i reads one folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ippal.config.iterations import mission_name
+from ippal.config.params import section
+from ippal.config.schema import from_config
+from ippal.core.imageset import ImageSet
+from ippal.labelling import human
+from ippal.labelling.config import LabellingConfig
+from ippal.labelling.oracle import oracle_labels
+from ippal.pipeline.layout import Layout
+from ippal.tracking.runs import tracked_step
+from ippal.uav.camera import Camera, CameraConfig
+from ippal.world.world import World
+
+
+def run(params: DictConfig, root: Path, iteration: int) -> dict:
+    layout = Layout(root)
+    cfg = from_config(LabellingConfig, OmegaConf.select(params, "labelling", default={}), "labelling")
+    collected = ImageSet.load(layout.mission(iteration) / "collected")
+    earlier = ImageSet.load(layout.labelled(iteration - 1), require_labels=True)
+    world = World.load(layout.world)
+    if cfg.mode == "oracle":
+        camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
+        new = oracle_labels(collected, world, camera)
+    else:
+        folder = (root / cfg.folder / mission_name(iteration)).resolve()
+        human.export(collected, folder, world.classes, cfg.label_format)
+        new = human.import_labels(collected, folder, world.classes, cfg.label_format)
+    cumulative = earlier.concatenate(new)
+    cumulative.meta = {
+        "name": f"labelled after mission {iteration}",
+        "classes": world.classes.to_dict(),
+        "missions": iteration + 1,
+    }
+    with tracked_step(params, root, f"label@{iteration}") as (_, run_handle):
+        cumulative.save(layout.labelled(iteration))
+        if run_handle is not None:
+            run_handle.log_metrics({"new_images": len(new), "labelled_images": len(cumulative)}, step=iteration)
+    print(f"label {iteration}: {len(new)} new images ({cfg.mode}), {len(cumulative)} labelled in all")
+    return {"new": len(new), "total": len(cumulative)}

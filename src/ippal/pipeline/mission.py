@@ -1,0 +1,238 @@
+"""Step ``mission@i``: fly mission i with model i, collecting training images under the budget.
+
+Inputs: the world, model i, the labelled set before mission i (for the informed map prior, the
+training counts and the novelty database). Outputs ``data/missions/mission_ii/``:
+
+* ``collected/``: the images taken (unlabelled image set; poses in the manifest),
+* ``maps/``: the terrain map layers at the end of the mission,
+* ``path.json`` and ``metrics.json``: the flight log and its summary;
+
+and ``data/pictures/mission_ii/``: the path over the orthomosaic, the map layers (and the informed
+prior), declared as DVC plots.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from omegaconf import DictConfig
+
+from ippal.acquisition.base import Acquisition
+from ippal.config.params import section
+from ippal.config.schema import from_config
+from ippal.config.targets import instantiate
+from ippal.core.atomic import atomic_output_dir
+from ippal.core.imageset import ImageSet
+from ippal.core.jsonio import write_json
+from ippal.core.seeding import derive_seed, rng_for
+from ippal.learning.models import load_checkpoint
+from ippal.mapping.grid import Grid, MappingConfig
+from ippal.mapping.terrain import Observation, TerrainMap
+from ippal.mission.config import MissionConfig
+from ippal.mission.perception import Perception
+from ippal.mission.runner import FlightLog, fly
+from ippal.pipeline.common import inference_config, network_spec, set_threads
+from ippal.pipeline.layout import Layout
+from ippal.planning.base import MissionContext, Planner
+from ippal.report.maps import map_picture, path_picture
+from ippal.report.pictures import write_png
+from ippal.tracking.runs import tracked_step
+from ippal.uav.camera import Camera, CameraConfig
+from ippal.uav.flight import DynamicsConfig
+from ippal.world.world import World
+
+BATCH = 32
+
+
+def build_acquisition(params: DictConfig) -> Acquisition:
+    return instantiate(section(params, "acquisition"), "acquisition", "acquisition", Acquisition)
+
+
+def build_planner(params: DictConfig) -> Planner:
+    return instantiate(section(params, "planner"), "planner", "planner", Planner)
+
+
+def fuse_images(
+    perception: Perception,
+    tmap: TerrainMap,
+    image_set: ImageSet,
+    grid: Grid,
+    footprint_m: tuple[float, float],
+    layer: str,
+    training: bool,
+) -> None:
+    """Predict and fuse every image of a set at its recorded pose (the informed map prior)."""
+    poses = image_set.poses
+    for start in range(0, len(image_set), BATCH):
+        percepts = perception.observe(image_set.images[start : start + BATCH])
+        for pose, percept in zip(poses[start : start + BATCH], percepts, strict=True):
+            tmap.fuse(
+                Observation(
+                    grid.footprint(pose[0], pose[1], footprint_m), percept.probs, {layer: percept.scores}, training
+                )
+            )
+
+
+def build_feature_database(
+    perception: Perception, acquisition: Acquisition, earlier: ImageSet, pretrain: ImageSet | None, seed: int
+) -> int:
+    """(Re)build the novelty database with the current model; returns the number of images used."""
+    acquisition.refresh(seed=seed)
+    used = 0
+    sources = [earlier]
+    if pretrain is not None and getattr(acquisition, "pretrain_images", 0) > 0:
+        sources.append(pretrain.subset(np.arange(min(len(pretrain), acquisition.pretrain_images))))
+    for image_set in sources:
+        for start in range(0, len(image_set), BATCH):
+            acquisition.add_training_features(perception.features(image_set.images[start : start + BATCH]))
+        used += len(image_set)
+    return used
+
+
+def run(params: DictConfig, root: Path, iteration: int) -> dict:
+    set_threads()
+    layout = Layout(root)
+    seed = int(section(params, "seed"))
+    world = World.load(layout.world)
+    camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
+    camera.check_fits(world)
+    dynamics = from_config(DynamicsConfig, section(params, "uav.dynamics"), "uav.dynamics")
+    mission_cfg = from_config(MissionConfig, section(params, "mission"), "mission")
+    mapping_cfg = from_config(MappingConfig, section(params, "mapping"), "mapping")
+    checkpoint = load_checkpoint(layout.model(iteration) / "model.pt", network_spec(params), world.classes.names)
+    acquisition = build_acquisition(params)
+    planner = build_planner(params)
+    earlier = ImageSet.load(layout.labelled(iteration - 1))
+    perception = Perception(checkpoint, inference_config(params), acquisition, derive_seed(seed, "mission", iteration))
+    layer = acquisition.layer
+    prior_score = acquisition.prior_for(world.classes.num_classes)
+    footprint = camera.footprint_size_m()
+    grid = Grid.for_world(world.size_m, mapping_cfg.cell_m)
+
+    database_images = 0
+    if acquisition.needs_features:
+        pretrain = ImageSet.load(layout.set("pretrain")) if getattr(acquisition, "pretrain_images", 0) else None
+        database_images = build_feature_database(
+            perception, acquisition, earlier, pretrain, derive_seed(seed, "novelty", iteration)
+        )
+    tmap = TerrainMap(grid, world.classes.num_classes, (layer,))
+    prior_map = None
+    if mapping_cfg.informed_prior and len(earlier):
+        fuse_images(perception, tmap, earlier, grid, footprint, layer, training=True)
+        prior_map = map_picture(
+            tmap,
+            world.classes,
+            f"informed prior before mission {iteration}: "
+            f"{len(earlier)} earlier images, re-fused with model {iteration}",
+        )
+    elif len(earlier):
+        # Without the informed prior the semantic and acquisition layers start uniform, but the
+        # training-count map still knows where training images were taken.
+        for pose in earlier.poses:
+            rows, cols = grid.footprint(pose[0], pose[1], footprint).slices
+            tmap.train_counts[rows, cols] += 1
+
+    context = MissionContext(
+        camera.pose_bounds(world.size_m),
+        camera.config.altitude_m,
+        footprint,
+        dynamics,
+        grid,
+        mission_cfg.budget_s,
+        iteration,
+        rng_for(seed, "mission", iteration, "planner"),
+    )
+    with tracked_step(
+        params,
+        root,
+        f"mission@{iteration}",
+        {
+            "planner": section(params, "planner"),
+            "acquisition": section(params, "acquisition"),
+            "mission": section(params, "mission"),
+        },
+    ) as (_, run_handle):
+        log = fly(
+            world,
+            camera,
+            context,
+            planner,
+            perception,
+            tmap,
+            mission_cfg,
+            layer,
+            prior_score,
+            mapping_cfg.sensor_rate_hz,
+            label=f"mission {iteration}",
+        )
+        metrics = _metrics(log, mission_cfg, len(earlier), database_images, tmap, layer)
+        with atomic_output_dir(layout.mission(iteration)) as tmp:
+            records = [
+                {
+                    "pose": [round(float(v), 4) for v in p],
+                    "mission": iteration,
+                    "index": k,
+                    "budget_left_s": round(b, 3),
+                }
+                for k, (p, b) in enumerate(zip(log.poses, log.budget_left_s, strict=True))
+            ]
+            ImageSet(
+                np.stack(log.images),
+                None,
+                records,
+                {"name": f"collected_{iteration:02d}", "classes": world.classes.to_dict()},
+            ).write_into(tmp / "collected")
+            tmap.write_into(tmp / "maps", mapping_cfg.store_dtype)
+            write_json(
+                tmp / "path.json",
+                {"poses": [r["pose"] for r in records], "leg_costs_s": log.leg_costs_s, "stop_reason": log.stop_reason},
+            )
+            write_json(tmp / "metrics.json", metrics)
+        with atomic_output_dir(layout.mission_pictures(iteration)) as pictures:
+            write_png(
+                pictures / "path.png",
+                path_picture(
+                    world, np.asarray(log.poses), footprint, earlier.poses, f"mission {iteration} ({planner.name})"
+                ),
+            )
+            write_png(pictures / "maps.png", map_picture(tmap, world.classes, f"maps after mission {iteration}"))
+            if prior_map is not None:
+                write_png(pictures / "prior.png", prior_map)
+        timing = _timing(log)
+        if run_handle is not None:
+            run_handle.log_metrics(
+                {**{k: v for k, v in metrics.items() if isinstance(v, (int, float))}, **timing}, step=iteration
+            )
+            run_handle.log_artifacts(layout.mission_pictures(iteration), "pictures")
+    print(
+        f"mission {iteration}: {metrics['images']} images, {metrics['flight_time_s']:.0f} of "
+        f"{mission_cfg.budget_s:.0f} s, path {metrics['path_length_m']:.0f} m, planning median "
+        f"{timing['plan_ms_median']:.2f} ms, max {timing['plan_ms_max']:.2f} ms; {log.stop_reason}"
+    )
+    return metrics
+
+
+def _timing(log: FlightLog) -> dict[str, float]:
+    """Planning times (kept out of the DVC outputs, which must not change between identical runs)."""
+    plan = np.asarray(log.plan_ms) if log.plan_ms else np.zeros(1)
+    return {"plan_ms_median": float(np.median(plan)), "plan_ms_max": float(plan.max())}
+
+
+def _metrics(
+    log: FlightLog, cfg: MissionConfig, earlier: int, database_images: int, tmap: TerrainMap, layer: str
+) -> dict:
+    observed = tmap.hits > 0
+    return {
+        "images": len(log.poses),
+        "path_length_m": round(log.path_length_m, 3),
+        "flight_time_s": round(float(sum(log.leg_costs_s)), 3),
+        "budget_s": cfg.budget_s,
+        "stream_images": log.stream_images,
+        "earlier_images": earlier,
+        "novelty_database_images": database_images,
+        "mapped_fraction": float(observed.mean()),
+        f"mean_{layer}_observed": float(tmap.means[layer][observed].mean()) if observed.any() else math.nan,
+        "stop_reason": log.stop_reason,
+    }

@@ -1,0 +1,62 @@
+"""Step ``retrain@i``: train model i + 1 on every image labelled so far, from the pre-trained checkpoint.
+
+Re-training always starts from the pre-trained network (the paper's protocol: no drift, no
+catastrophic forgetting), never from the previous iteration's model. Output ``data/models/model_ii/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ippal.config.params import section
+from ippal.core.atomic import atomic_output_dir
+from ippal.core.imageset import ImageSet
+from ippal.core.jsonio import write_json
+from ippal.core.seeding import derive_seed
+from ippal.learning.models import load_checkpoint
+from ippal.learning.training import fit
+from ippal.pipeline.common import dropout_rate, network_spec, set_threads, train_config
+from ippal.pipeline.layout import Layout
+from ippal.tracking.runs import tracked_step
+
+
+def run(params: DictConfig, root: Path, iteration: int) -> dict:
+    set_threads()
+    layout = Layout(root)
+    labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
+    val = ImageSet.load(layout.set("val"), require_labels=True)
+    classes = labelled.meta["classes"]["names"]
+    checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
+    cfg = train_config(params, "train")
+    seed = derive_seed(int(section(params, "seed")), "retrain", iteration) % (2**31)
+    ignore = int(labelled.meta["classes"].get("ignore_index", 255))
+    with tracked_step(
+        params,
+        root,
+        f"retrain@{iteration}",
+        {"train": OmegaConf.to_container(section(params, "train")), "labelled_images": len(labelled)},
+    ) as (tracker, run_handle):
+        logger = tracker.lightning_logger(run_handle) if tracker and run_handle else None
+        result = fit(
+            checkpoint, labelled, val, cfg, ignore, seed, dropout_rate(params), logger, label=f"retrain@{iteration}"
+        )
+        checkpoint.meta.update({"stage": f"retrain@{iteration}", "iteration": iteration})
+        metrics = {"train_images": len(labelled), "steps": result.steps, "val": result.best}
+        with atomic_output_dir(layout.model(iteration + 1)) as tmp:
+            checkpoint.save(tmp / "model.pt")
+            write_json(tmp / "metrics.json", metrics)
+            write_json(tmp / "history.json", result.history)
+        if run_handle is not None:
+            run_handle.log_metrics(
+                {"val_best/miou": result.best["miou"], "train_images": len(labelled), "seconds": result.seconds},
+                step=iteration,
+            )
+            if tracker.cfg.log_models:
+                run_handle.log_artifact(layout.model(iteration + 1) / "model.pt", "model")
+    print(
+        f"retrain {iteration}: {len(labelled)} images, {result.steps} steps, {result.seconds:.1f} s, "
+        f"best val mIoU {result.best['miou']:.3f} at step {result.best['step']}"
+    )
+    return metrics

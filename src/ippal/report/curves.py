@@ -1,0 +1,69 @@
+"""Active-learning curves: segmentation quality against the number of labelled images (matplotlib)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+PANELS = (("miou", "mIoU"), ("accuracy", "pixel accuracy"), ("f1", "macro F1"), ("ece", "ECE (lower is better)"))
+
+
+def curve_figure_png(
+    series: Mapping[str, Sequence[Mapping[str, float]]],
+    title: str,
+    bands: Mapping[str, Sequence[Mapping[str, float]]] | None = None,
+) -> bytes:
+    """PNG bytes of a 2 x 2 figure (mIoU, accuracy, F1, ECE vs labelled images).
+
+    Args:
+        series: name -> rows with ``labelled_images`` and the metric keys.
+        bands: optional name -> rows of standard deviations (same keys), drawn as shaded bands.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), dpi=100)
+    for ax, (key, label) in zip(axes.ravel(), PANELS, strict=True):
+        for name, rows in series.items():
+            x = np.array([r["labelled_images"] for r in rows], float)
+            y = np.array([r.get(key, np.nan) for r in rows], float)
+            (line,) = ax.plot(x, y, marker="o", markersize=3, label=name)
+            if bands and name in bands:
+                s = np.array([r.get(key, np.nan) for r in bands[name]], float)
+                ax.fill_between(x, y - s, y + s, color=line.get_color(), alpha=0.18, linewidth=0)
+        ax.set_xlabel("labelled images")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", metadata={"Software": None})
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def area_under_curve(labelled: Sequence[float], values: Sequence[float]) -> float:
+    """Trapezoidal area under a metric curve divided by the range of labelled images (a mean level)."""
+    x = np.asarray(labelled, float)
+    y = np.asarray(values, float)
+    if len(x) < 2 or x[-1] <= x[0]:
+        return float(y[-1]) if len(y) else float("nan")
+    return float(np.trapezoid(y, x) / (x[-1] - x[0]))
+
+
+def images_to_reach(labelled: Sequence[float], values: Sequence[float], target: float) -> float | None:
+    """The first number of labelled images at which the curve reaches ``target`` (linear interpolation)."""
+    x = np.asarray(labelled, float)
+    y = np.asarray(values, float)
+    for i in range(len(y)):
+        if y[i] >= target:
+            if i == 0:
+                return float(x[0])
+            frac = (target - y[i - 1]) / max(y[i] - y[i - 1], 1e-12)
+            return float(x[i - 1] + frac * (x[i] - x[i - 1]))
+    return None
