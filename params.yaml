@@ -204,10 +204,11 @@ acquisition:
   name: bald_mc
   unobserved_prior: 0.1
 planner:
-  _target_: ippal.planning.coverage.CoveragePlanner
-  name: coverage
-  step_fp:
-  - 0.5
-  - 0.83
-  - 1.17
-  alternate: true
+  _target_: ippal.planning.cmaes_planner.CMAESPlanner
+  name: cmaes
+  horizon: 5
+  lattice_fp: 0.67
+  sigma_fp: 0.5
+  popsize: 12
+  maxiter: 45
+  blocks_per_footprint: 16

@@ -5,7 +5,8 @@ defaults:
   - dataset: synthetic
   - model: unet
   - acquisition: bald_mc
-  - planner: coverage
+  - planner: cmaes
+  - experiment: null      # presets in conf/experiment/ (e.g. experiment=tiny) override everything above
 
 # Experiment seed: MC-dropout masks, network initialisation for re-training, planners.
 # (dataset.seed fixes the worlds and sets, pretrain.seed the pre-trained network.)
@@ -86,6 +87,6 @@ train:
 
 tracking:
   enabled: true
-  uri: null               # null: sqlite:///<project root>/mlflow.db; or http://127.0.0.1:5000 for a server
+  uri: null               # null: $MLFLOW_TRACKING_URI, else sqlite:///<project root>/mlflow.db
   experiment: ippal
   log_models: true

@@ -70,6 +70,8 @@ class TerrainMap:
         self.means = {name: np.zeros(grid.shape, np.float32) for name in score_names}
         self.hits = np.zeros(grid.shape, np.int32)
         self.train_counts = np.zeros(grid.shape, np.int32)
+        self.updates: list[CellRect] = []
+        """Every rectangle changed so far, in order (consumers keep their own position in the log)."""
 
     def fuse(self, obs: Observation) -> None:
         """Fuse one observation (eqs. 4 and 5); ``obs.training`` also counts its cells in T."""
@@ -77,6 +79,7 @@ class TerrainMap:
         if rect.width == 0 or rect.height == 0:
             return
         rows, cols = rect.slices
+        self.updates.append(rect)
         probs = np.clip(resample_to_cells(obs.probs, rect), PROB_CLIP, 1.0 - PROB_CLIP)
         self.logodds[:, rows, cols] += logit(probs) - self.prior_logodds
         self.hits[rows, cols] += 1
@@ -89,6 +92,12 @@ class TerrainMap:
             mean += (z - mean) / hits
         if obs.training:
             self.train_counts[rows, cols] += 1
+
+    def count_training(self, rect: CellRect) -> None:
+        """Count a training image in T without fusing a prediction (maps without an informed prior)."""
+        rows, cols = rect.slices
+        self.train_counts[rows, cols] += 1
+        self.updates.append(rect)
 
     # -------------------------------------------------------------- derived layers
     def probabilities(self) -> np.ndarray:

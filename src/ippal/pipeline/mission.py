@@ -131,8 +131,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         # Without the informed prior the semantic and acquisition layers start uniform, but the
         # training-count map still knows where training images were taken.
         for pose in earlier.poses:
-            rows, cols = grid.footprint(pose[0], pose[1], footprint).slices
-            tmap.train_counts[rows, cols] += 1
+            tmap.count_training(grid.footprint(pose[0], pose[1], footprint))
 
     context = MissionContext(
         camera.pose_bounds(world.size_m),

@@ -1,0 +1,105 @@
+"""Running whole experiments in a folder of their own (sweep jobs), reusing shared stage outputs.
+
+A job folder gets the same ``data/``, ``metrics/`` and ``plots/`` layout as the project. The stages that
+do not depend on the planner, acquisition function or experiment seed (``tile_dataset`` and
+``pretrain``) are computed once per configuration in a shared folder, keyed by a hash of the config
+sections they read, and linked into every job that needs them; a file lock makes parallel jobs wait
+for the one computing them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ippal.core.jsonio import write_json
+from ippal.pipeline.chain import Step, steps
+from ippal.pipeline.layout import Layout
+
+SHARED_STAGES = {
+    "tile_dataset": ("dataset", "uav.camera"),
+    "pretrain": ("dataset", "uav.camera", "model", "pretrain"),
+}
+
+
+def shared_key(params: DictConfig, stage: str) -> str:
+    parts = {k: OmegaConf.to_container(OmegaConf.select(params, k), resolve=True) for k in SHARED_STAGES[stage]}
+    return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def _outputs(layout: Layout, stage: str) -> list[Path]:
+    if stage == "tile_dataset":
+        return [layout.world, layout.sets, layout.labelled(-1), layout.pictures / "tile_dataset"]
+    return [layout.model(0)]
+
+
+@contextlib.contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _link(source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if target.is_symlink() or target.exists():
+        return
+    os.symlink(source.resolve(), target)
+
+
+def prepare_shared(params: DictConfig, job_root: Path, shared_root: Path, log: Callable[[str], None]) -> list[str]:
+    """Compute (or reuse) the shared stages and link their outputs into ``job_root``; their names."""
+    done = []
+    for step in steps(params):
+        if step.stage not in SHARED_STAGES:
+            continue
+        folder = shared_root / f"{step.stage}-{shared_key(params, step.stage)}"
+        shared = Layout(folder)
+        with _locked(shared_root / f".{folder.name}.lock"):
+            marker = folder / "complete.json"
+            if not marker.exists():
+                if step.stage == "pretrain":  # pretraining reads the sets: link them first
+                    for path in _outputs(shared, "tile_dataset"):
+                        _link(job_root / path.relative_to(folder), path)
+                started = time.perf_counter()
+                step.run(params, folder)
+                write_json(marker, {"stage": step.stage, "seconds": round(time.perf_counter() - started, 1)})
+                log(f"[{step.stage}] computed in {folder}")
+            else:
+                log(f"[{step.stage}] reused from {folder}")
+        for path in _outputs(shared, step.stage):
+            _link(path, job_root / path.relative_to(folder))
+        done.append(step.stage)
+    return done
+
+
+def run_job(
+    params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = print
+) -> dict[str, float]:
+    """Run the experiment ``params`` in ``job_root``; returns seconds per step."""
+    job_root.mkdir(parents=True, exist_ok=True)
+    (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    skipped = prepare_shared(params, job_root, shared_root, log) if shared_root is not None else []
+    seconds: dict[str, float] = {}
+    step: Step
+    for step in steps(params):
+        if step.stage in skipped:
+            continue
+        started = time.perf_counter()
+        step.run(params, job_root)
+        seconds[step.stage] = time.perf_counter() - started
+        log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    write_json(job_root / "job.json", {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
+    return seconds

@@ -1,0 +1,177 @@
+"""Sweeps: run whole experiments as Hydra jobs, one folder per job (``python -m ippal.sweep -m ...``).
+
+Each job runs the same step functions as the DVC stages (:mod:`ippal.pipeline.chain`) in its own
+folder, ``<sweep dir>/<overrides>/``, sharing ``tile_dataset`` and ``pretrain`` outputs with every job
+of the same dataset and pre-training configuration (:mod:`ippal.pipeline.jobs`). Examples::
+
+    python -m ippal.sweep -m planner=coverage,frontier,cmaes seed=0,1,2
+    python -m ippal.sweep -m hydra/launcher=joblib hydra.launcher.n_jobs=2 planner=coverage,frontier seed=0,1
+    python -m ippal.sweep -m experiment=paper_potsdam hydra/launcher=submitit_slurm
+
+MLflow: before the jobs fan out, :class:`SweepCallback` creates the study's experiment and database
+(so parallel jobs never race on SQLite's first-use migrations) or, with ``sweep.tracking: server``,
+starts ``mlflow server`` on 127.0.0.1 that every job writes through. After the sweep it writes the
+comparison report (:mod:`ippal.report.sweep`).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from ippal.config.compose import find_project_root
+from ippal.config.resolvers import register_resolvers
+
+register_resolvers()
+CONF_DIR = str((find_project_root() / "conf") if "IPPAL_CONF" not in os.environ else Path(os.environ["IPPAL_CONF"]))
+SERVER_ENV = "IPPAL_SWEEP_TRACKING_URI"
+
+
+def experiment_params(cfg: DictConfig) -> DictConfig:
+    """The experiment config of a job (the sweep's own settings and Hydra's removed)."""
+    data = OmegaConf.to_container(cfg, resolve=False)
+    assert isinstance(data, dict)
+    data.pop("hydra", None)  # runtime-only values (output_dir, ...) that cannot be resolved outside a job
+    resolved = OmegaConf.to_container(OmegaConf.create(data), resolve=True)
+    assert isinstance(resolved, dict)
+    resolved.pop("sweep", None)
+    params = OmegaConf.create(resolved)
+    uri = os.environ.get(SERVER_ENV)
+    with open_dict(params):
+        if uri:
+            params.tracking.uri = uri
+        elif not params.tracking.get("uri"):
+            # One database for the whole study, at the directory the sweep was started from.
+            params.tracking.uri = f"sqlite:///{(_original_cwd() / 'mlflow.db').resolve()}"
+    return params
+
+
+def _original_cwd() -> Path:
+    return Path(hydra.utils.get_original_cwd()) if HydraConfig.initialized() else Path.cwd()
+
+
+def _resolve_dir(path: str) -> Path:
+    p = Path(path)
+    return p if p.is_absolute() else _original_cwd() / p
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
+def main(cfg: DictConfig) -> float:
+    from ippal.core.errors import IppalError
+    from ippal.pipeline.jobs import run_job
+
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    job_dir = Path(HydraConfig.get().runtime.output_dir)
+    params = experiment_params(cfg)
+    try:
+        run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), log=lambda m: print(f"{job_dir.name}: {m}"))
+    except IppalError as exc:
+        print(f"error in job {job_dir.name}: {exc}", file=sys.stderr)
+        raise
+    summary = (job_dir / "metrics" / "summary.json").read_text()
+    import json
+
+    return float(json.loads(summary)["auc"]["miou"])
+
+
+class SweepCallback(Callback):
+    """Prepares MLflow before jobs fan out and writes the comparison report when all are done."""
+
+    def __init__(self, tracking: str = "sqlite", port: int = 5077, report: bool = True) -> None:
+        self.tracking = tracking
+        self.port = int(port)
+        self.report = bool(report)
+        self.server: subprocess.Popen | None = None
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        params = experiment_params(config)
+        from ippal.config.schema import from_config
+        from ippal.tracking.config import TrackingConfig
+
+        tracking = from_config(TrackingConfig, params.tracking, "tracking")
+        if not tracking.enabled:
+            return
+        root = _original_cwd()
+        backend = tracking.resolved_uri(root)
+        if self.tracking == "server":
+            if not backend.startswith("sqlite"):
+                raise ValueError(
+                    "sweep.tracking=server runs a local server on a sqlite database; set tracking.uri "
+                    "to null or sqlite:///... (or point tracking.uri at your own server)"
+                )
+            artifacts = root / "mlartifacts"
+            self.server = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "mlflow",
+                    "server",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(self.port),
+                    "--backend-store-uri",
+                    backend,
+                    "--artifacts-destination",
+                    str(artifacts),
+                    "--workers",
+                    "1",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"},
+            )
+            uri = f"http://127.0.0.1:{self.port}"
+            _wait_for(uri + "/health", 90.0)
+            os.environ[SERVER_ENV] = uri
+            backend = uri
+        from mlflow.tracking import MlflowClient
+
+        client = MlflowClient(backend)  # creates and migrates the database once, before any job starts
+        if client.get_experiment_by_name(tracking.experiment) is None:
+            artifact = (root / "mlartifacts").resolve().as_uri() if backend.startswith("sqlite") else None
+            client.create_experiment(tracking.experiment, artifact_location=artifact)
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        try:
+            if self.report:
+                from ippal.report.sweep import write_report
+
+                sweep_dir = Path(config.hydra.sweep.dir)
+                if not sweep_dir.is_absolute():
+                    sweep_dir = _original_cwd() / sweep_dir
+                write_report(sweep_dir, experiment_params(config))
+        finally:
+            if self.server is not None:
+                self.server.terminate()
+                try:
+                    self.server.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    self.server.kill()
+                os.environ.pop(SERVER_ENV, None)
+
+
+def _wait_for(url: str, timeout: float) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            with urllib.request.urlopen(url, timeout=2) as response:
+                if response.status == 200:
+                    return
+        except OSError:
+            time.sleep(0.5)
+    raise RuntimeError(f"mlflow server did not answer {url} within {timeout:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""Sweeps: parallel Hydra jobs (joblib), submitit's local mode, MLflow layout, the comparison report."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+from ippal.report.sweep import summarise, write_report
+
+
+def sweep(project_root: Path, cwd: Path, *overrides: str, timeout: int = 600) -> subprocess.CompletedProcess:
+    env = {**os.environ, "IPPAL_ROOT": str(project_root), "MLFLOW_DISABLE_TELEMETRY": "true", "DO_NOT_TRACK": "true"}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    return subprocess.run(
+        [sys.executable, "-m", "ippal.sweep", "-m", "experiment=tiny", *overrides],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
+@pytest.fixture(scope="module")
+def parallel_sweep(project_root, tmp_path_factory):
+    cwd = tmp_path_factory.mktemp("sweep")
+    result = sweep(
+        project_root,
+        cwd,
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "planner=coverage,global_random",
+        "seed=0",
+        "sweep.name=pair",
+    )
+    assert result.returncode == 0, result.stderr[-4000:]
+    return cwd
+
+
+def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_sweep):
+    folder = parallel_sweep / "sweeps" / "pair"
+    jobs = sorted(p.name for p in folder.iterdir() if p.is_dir())
+    assert jobs == ["0-coverage-bald_mc-synthetic-s0", "1-global_random-bald_mc-synthetic-s0"]
+    for job in jobs:
+        summary = json.loads((folder / job / "metrics" / "summary.json").read_text())
+        assert summary["labelled_images"] > 0
+    report = (folder / "report.md").read_text()
+    assert "coverage / bald_mc" in report and "global_random / bald_mc" in report
+    assert (folder / "report.png").stat().st_size > 10_000
+    assert len(list((parallel_sweep / "sweeps" / "shared").glob("pretrain-*"))) == 1, "pre-training shared"
+
+
+def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
+    client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
+    experiment = client.get_experiment_by_name("pair")
+    runs = client.search_runs([experiment.experiment_id])
+    parents = [r for r in runs if r.data.tags.get("ippal.step") == "experiment"]
+    assert sorted(r.data.tags["planner"] for r in parents) == ["coverage", "global_random"]
+    for parent in parents:
+        children = {
+            r.data.tags["ippal.step"] for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id
+        }
+        assert {"mission@0", "label@0", "retrain@0", "mission@1", "label@1", "retrain@1", "evaluate"} <= children
+        assert parent.data.tags["git_commit"] and parent.data.tags["seed"] == "0"
+    assert sum(r.data.tags.get("ippal.step") == "pretrain" for r in runs) == 1
+    assert [r for r in runs if r.data.tags.get("ippal.step") == "report"], "the report is logged"
+
+
+def test_submitit_local_launcher(project_root, tmp_path):
+    result = sweep(
+        project_root,
+        tmp_path,
+        "hydra/launcher=submitit_local",
+        "planner=coverage",
+        "seed=1",
+        "sweep.name=sub",
+        "tracking.enabled=false",
+    )
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert (tmp_path / "sweeps" / "sub" / "0-coverage-bald_mc-synthetic-s1" / "metrics" / "summary.json").exists()
+
+
+def _fake_job(folder: Path, planner: str, seed: int, curve: list[tuple[int, float]]) -> None:
+    (folder / "metrics").mkdir(parents=True)
+    (folder / "params.yaml").write_text(
+        f"planner: {{name: {planner}}}\nacquisition: {{name: bald_mc}}\ndataset: {{name: synthetic}}\nseed: {seed}\n"
+    )
+    rows = [
+        {"iteration": k, "labelled_images": x, "miou": y, "accuracy": y, "f1": y, "ece": 0.1}
+        for k, (x, y) in enumerate(curve)
+    ]
+    (folder / "metrics" / "evaluation.json").write_text(json.dumps({"iterations": rows}))
+
+
+def test_report_images_to_reach_coverage(tmp_path):
+    _fake_job(tmp_path / "a", "coverage", 0, [(0, 0.3), (50, 0.4), (100, 0.5)])
+    _fake_job(tmp_path / "b", "coverage", 1, [(0, 0.3), (50, 0.45), (100, 0.5)])
+    _fake_job(tmp_path / "c", "cmaes", 0, [(0, 0.3), (40, 0.5), (80, 0.6)])
+    _fake_job(tmp_path / "d", "cmaes", 1, [(0, 0.3), (40, 0.4), (80, 0.6)])
+    write_report(tmp_path)
+    summary = json.loads((tmp_path / "report.json").read_text())
+    cmaes = summary["groups"]["cmaes / bald_mc"]
+    assert cmaes["to_reach_coverage"]["target_miou"] == pytest.approx(0.5)
+    # seed 0 reaches 0.5 at 40 images, seed 1 at 40 + (0.1 / 0.2) * 40 = 60
+    assert cmaes["to_reach_coverage"]["mean_images"] == pytest.approx(50.0)
+    assert summary["groups"]["coverage / bald_mc"]["final_miou"] == pytest.approx([0.5, 0.0])
+    assert "cmaes / bald_mc | 2 |" in (tmp_path / "report.md").read_text()
+    assert summarise([])["groups"] == {}
