@@ -14,9 +14,9 @@ class FrontierPlanner(Planner):
 
     Explored space is where the hit map is non-zero (tracked at block resolution); the frontier is the
     unexplored space bordering it, every piece of it (all blobs and holes, not one arbitrary contour),
-    sampled every ``spacing_fp`` footprints along its contours. Candidates are clipped into the bounds; the current pose and
-    unaffordable candidates are skipped. With no frontier left (the whole world explored) a lattice of
-    ``spacing_fp`` candidates is used instead.
+    sampled every ``spacing_fp`` footprints along its contours. Candidates are clipped into the
+    bounds; the current pose and unaffordable candidates are skipped. With no frontier left (the
+    whole world explored) a lattice of ``spacing_fp`` candidates is used instead.
     """
 
     name = "frontier"

@@ -161,7 +161,7 @@ class MCTSPlanner(Planner):
         root = self.search(np.asarray(state.pose, float), state.budget_s)
         if not root.children:
             return None
-        action, child = max(root.children.items(), key=lambda kv: (kv[1].value / max(kv[1].visits, 1), -kv[0]))
+        _, child = max(root.children.items(), key=lambda kv: (kv[1].value / max(kv[1].visits, 1), -kv[0]))
         self.last = {"value": child.value / max(child.visits, 1), "visits": child.visits}
         goal = self.at_altitude(*child.xy)
         return goal if self.cost(state.pose, goal) <= state.budget_s else None

@@ -126,7 +126,8 @@ def markdown(summary: dict, title: str) -> str:
         "Area under the mIoU curve (mean level over the labelled-image range), final mIoU, and labelled",
         "images needed to reach the coverage baseline's final mIoU (mean over the seeds that reach it).",
         "",
-        "| planner / acquisition | seeds | AUC mIoU | final mIoU | labelled images (final) | images to reach coverage |",
+        "| planner / acquisition | seeds | AUC mIoU | final mIoU | labelled images (final) "
+        "| images to reach coverage |",
         "|---|---|---|---|---|---|",
     ]
     for name, g in sorted(summary["groups"].items(), key=lambda kv: -kv[1]["auc_miou"][0]):
