@@ -97,6 +97,7 @@ inference:
   method: mc_dropout
   samples: 8
   chunk_size: 64
+  device: cpu
 pretrain:
   seed: 0
   train:

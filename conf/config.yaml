@@ -52,6 +52,7 @@ inference:
   method: mc_dropout      # mc_dropout | ensemble | deterministic
   samples: 8              # T stochastic passes for MC dropout (an ensemble uses all its members)
   chunk_size: 64          # images x samples per forward batch (bounds memory)
+  device: cpu             # cpu, cuda, auto
 
 # Pre-training on the pre-training domain (dataset.pretrain); every re-training starts from it.
 pretrain:

@@ -36,7 +36,7 @@ def parallel_sweep(project_root, tmp_path_factory):
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
         "planner=coverage,global_random",
-        "seed=0",
+        "seed=0,1",
         "sweep.name=pair",
     )
     assert result.returncode == 0, result.stderr[-4000:]
@@ -46,7 +46,12 @@ def parallel_sweep(project_root, tmp_path_factory):
 def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_sweep):
     folder = parallel_sweep / "sweeps" / "pair"
     jobs = sorted(p.name for p in folder.iterdir() if p.is_dir())
-    assert jobs == ["0-coverage-bald_mc-synthetic-s0", "1-global_random-bald_mc-synthetic-s0"]
+    assert jobs == [
+        "0-coverage-bald_mc-synthetic-s0",
+        "1-coverage-bald_mc-synthetic-s1",
+        "2-global_random-bald_mc-synthetic-s0",
+        "3-global_random-bald_mc-synthetic-s1",
+    ]
     for job in jobs:
         summary = json.loads((folder / job / "metrics" / "summary.json").read_text())
         assert summary["labelled_images"] > 0
@@ -61,15 +66,44 @@ def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
     experiment = client.get_experiment_by_name("pair")
     runs = client.search_runs([experiment.experiment_id])
     parents = [r for r in runs if r.data.tags.get("ippal.step") == "experiment"]
-    assert sorted(r.data.tags["planner"] for r in parents) == ["coverage", "global_random"]
+    assert sorted((r.data.tags["planner"], r.data.tags["seed"]) for r in parents) == [
+        ("coverage", "0"),
+        ("coverage", "1"),
+        ("global_random", "0"),
+        ("global_random", "1"),
+    ]
     for parent in parents:
         children = {
             r.data.tags["ippal.step"] for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id
         }
         assert {"mission@0", "label@0", "retrain@0", "mission@1", "label@1", "retrain@1", "evaluate"} <= children
-        assert parent.data.tags["git_commit"] and parent.data.tags["seed"] == "0"
+        assert parent.data.tags["git_commit"] and parent.data.tags["dataset"] == "synthetic"
     assert sum(r.data.tags.get("ippal.step") == "pretrain" for r in runs) == 1
     assert [r for r in runs if r.data.tags.get("ippal.step") == "report"], "the report is logged"
+
+
+@pytest.mark.slow
+def test_parallel_jobs_through_a_local_tracking_server(project_root, tmp_path):
+    result = sweep(
+        project_root,
+        tmp_path,
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "planner=coverage,global_random",
+        "seed=0",
+        "sweep.name=srv",
+        "sweep.tracking=server",
+        "sweep.port=5079",
+    )
+    assert result.returncode == 0, result.stderr[-4000:]
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("srv").experiment_id])
+    parents = [r for r in runs if r.data.tags.get("ippal.step") == "experiment"]
+    assert len(parents) == 2
+    for parent in parents:
+        assert sum(r.data.tags.get("mlflow.parentRunId") == parent.info.run_id for r in runs) >= 7
+        artifacts = {a.path for a in client.list_artifacts(parent.info.run_id, "results")}
+        assert "results/active_learning.png" in artifacts
 
 
 def test_submitit_local_launcher(project_root, tmp_path):

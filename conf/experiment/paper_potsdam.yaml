@@ -9,6 +9,7 @@ mission:
 inference:
   samples: 50
   chunk_size: 100
+  device: auto
 mapping:
   cell_m: 0.15
 pretrain:

@@ -31,6 +31,8 @@ class InferenceConfig:
     """T for MC dropout (an ensemble uses all of its members)."""
     chunk_size: int = 64
     """Images x samples per forward batch; bounds memory at paper scale."""
+    device: str = "cpu"
+    """cpu, cuda, cuda:1, ... or auto (cuda when available)."""
 
     def __post_init__(self) -> None:
         check(
@@ -40,6 +42,17 @@ class InferenceConfig:
             "T >= 2 samples for MC dropout (use method 'deterministic' for a single pass)",
         )
         check(self.chunk_size >= 1, self, "chunk_size", "a positive batch size")
+        check(
+            self.device == "auto" or self.device.split(":")[0] in ("cpu", "cuda", "mps"),
+            self,
+            "device",
+            "cpu, cuda[:index], mps or auto",
+        )
+
+    def torch_device(self) -> torch.device:
+        if self.device == "auto":
+            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        return torch.device(self.device)
 
 
 @dataclass
@@ -141,13 +154,17 @@ def predict(
     images: np.ndarray | torch.Tensor,
     config: InferenceConfig,
     want_features: bool = False,
-    device: torch.device | str = "cpu",
+    device: torch.device | str | None = None,
 ) -> Prediction:
     """Predictive statistics of ``images`` (uint8 (B, H, W, 3) or float (B, 3, H, W)).
 
     ``mc_dropout`` uses the first member with dropout sampling, ``ensemble`` all members (one
-    deterministic pass each), ``deterministic`` one pass of the first member.
+    deterministic pass each), ``deterministic`` one pass of the first member. Runs on ``device``
+    (default: ``config.device``); the returned tensors are on the CPU.
     """
+    device = torch.device(device) if device is not None else config.torch_device()
+    for m in members:
+        m.to(device)
     x = to_input(images, device)
     if config.method == "ensemble":
         if len(members) < 2:
@@ -166,5 +183,5 @@ def predict(
     else:
         probs, mean_entropy = _accumulate(members[0].eval(), x, 1, config.chunk_size)
         samples = 1
-    features = encoder_features(members[0], x, config.chunk_size) if want_features else None
-    return Prediction(probs, mean_entropy, features, samples)
+    features = encoder_features(members[0], x, config.chunk_size).cpu() if want_features else None
+    return Prediction(probs.cpu(), mean_entropy.cpu(), features, samples)

@@ -303,7 +303,7 @@ def fit(
             keep.best_state = copy.deepcopy(network.state_dict())
             keep.best_metrics = {**module.last_val, "step": int(trainer.global_step)}
         network.load_state_dict(keep.best_state)
-        network.eval()
+        network.cpu().eval()  # checkpoints live on the CPU; inference moves them to its device
         steps += int(trainer.global_step)
         histories.append(keep.history)
         best_all.append(keep.best_metrics)

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from ippal.config.schema import check
+from ippal.core.rect import Rect
 
 
 @dataclass(frozen=True)
@@ -29,26 +30,8 @@ class MappingConfig:
         check(self.store_dtype in ("float16", "float32"), self, "store_dtype", "float16 or float32")
 
 
-@dataclass(frozen=True)
-class CellRect:
-    """Cells [x0, x1) x [y0, y1) of the grid (column = x, row = y)."""
-
-    x0: int
-    y0: int
-    x1: int
-    y1: int
-
-    @property
-    def width(self) -> int:
-        return self.x1 - self.x0
-
-    @property
-    def height(self) -> int:
-        return self.y1 - self.y0
-
-    @property
-    def slices(self) -> tuple[slice, slice]:
-        return slice(self.y0, self.y1), slice(self.x0, self.x1)
+CellRect = Rect
+"""Cells [x0, x1) x [y0, y1) of the grid (column = x, row = y)."""
 
 
 @dataclass(frozen=True)

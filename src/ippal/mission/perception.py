@@ -46,5 +46,6 @@ class Perception:
         """Deterministic encoder features (B, C, h, w), for (re)building a novelty database."""
         from ippal.learning.inference import encoder_features, to_input
 
-        x = to_input(images)
-        return encoder_features(self.checkpoint.members[0], x, batch)
+        device = self.inference.torch_device()
+        model = self.checkpoint.members[0].to(device)
+        return encoder_features(model, to_input(images, device), batch).cpu()

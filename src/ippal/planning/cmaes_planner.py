@@ -6,11 +6,11 @@ import math
 
 import numpy as np
 
-from ippal.planning.base import MissionContext, Planner, PlannerState
-from ippal.planning.objective import Objective
+from ippal.planning.base import MissionContext, PlannerState
+from ippal.planning.objective import MapPlanner
 
 
-class CMAESPlanner(Planner):
+class CMAESPlanner(MapPlanner):
     """Receding-horizon path of ``horizon`` poses; the first pose is flown.
 
     1. Greedy: each next pose is the lattice point (spacing ``lattice_fp`` footprints) with the best
@@ -38,14 +38,12 @@ class CMAESPlanner(Planner):
         if horizon < 1 or lattice_fp <= 0 or sigma_fp <= 0 or popsize < 2 or maxiter < 0:
             raise ValueError("need horizon >= 1, lattice_fp > 0, sigma_fp > 0, popsize >= 2, maxiter >= 0")
         self.horizon, self.lattice_fp, self.sigma_fp = int(horizon), float(lattice_fp), float(sigma_fp)
+        super().__init__(blocks_per_footprint)
         self.popsize, self.maxiter = int(popsize), int(maxiter)
-        self.blocks_per_footprint = int(blocks_per_footprint)
-        self.objective: Objective | None = None
         self.last: dict[str, float] = {}
 
     def reset(self, context: MissionContext) -> None:
         super().reset(context)
-        self.objective = None
         x0, y0, x1, y1 = context.bounds
         spacing = self.lattice_fp * context.footprint_unit
         nx = max(1, math.ceil((x1 - x0) / spacing - 1e-9) + 1)
@@ -133,11 +131,7 @@ class CMAESPlanner(Planner):
         return best_path, best_value, greedy_value
 
     def next_pose(self, state: PlannerState) -> np.ndarray | None:
-        if self.objective is None:
-            self.objective = Objective(
-                state.maps, state.score_name, state.unobserved_prior, self.ctx.footprint_m, self.blocks_per_footprint
-            )
-        self.objective.sync()
+        self.objective_for(state)
         start = np.asarray(state.pose, float)
         greedy = self.greedy(start, state.budget_s)
         path, value, greedy_value = self.optimise(start, greedy, state.budget_s)

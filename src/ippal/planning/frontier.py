@@ -5,11 +5,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ippal.planning.base import MissionContext, Planner, PlannerState
-from ippal.planning.objective import Objective
+from ippal.planning.base import PlannerState
+from ippal.planning.objective import MapPlanner
 
 
-class FrontierPlanner(Planner):
+class FrontierPlanner(MapPlanner):
     """The next pose maximises gain = S / (T + 1) over frontier candidates (the paper's eq. 8).
 
     Explored space is where the hit map is non-zero (tracked at block resolution); the frontier is the
@@ -24,13 +24,8 @@ class FrontierPlanner(Planner):
     def __init__(self, spacing_fp: float = 0.25, blocks_per_footprint: int = 16) -> None:
         if spacing_fp <= 0:
             raise ValueError(f"spacing_fp must be positive, got {spacing_fp}")
+        super().__init__(blocks_per_footprint)
         self.spacing_fp = float(spacing_fp)
-        self.blocks_per_footprint = int(blocks_per_footprint)
-        self.objective: Objective | None = None
-
-    def reset(self, context: MissionContext) -> None:
-        super().reset(context)
-        self.objective = None
 
     def candidates(self) -> np.ndarray:
         """Frontier candidates (N, 2) in metres, inside the bounds."""
@@ -54,11 +49,7 @@ class FrontierPlanner(Planner):
         return np.unique(np.round(xy, 3), axis=0)
 
     def next_pose(self, state: PlannerState) -> np.ndarray | None:
-        if self.objective is None:
-            self.objective = Objective(
-                state.maps, state.score_name, state.unobserved_prior, self.ctx.footprint_m, self.blocks_per_footprint
-            )
-        self.objective.sync()
+        objective = self.objective_for(state)
         xy = self.candidates()
         goals = np.concatenate([xy, np.full((len(xy), 1), self.ctx.altitude_m)], axis=1)
         far = np.linalg.norm(xy - state.pose[:2], axis=1) >= 0.25 * self.ctx.footprint_unit
@@ -66,5 +57,5 @@ class FrontierPlanner(Planner):
         ok = far & affordable
         if not ok.any():
             return None
-        gains = np.where(ok, self.objective.gains(xy), -np.inf)
+        gains = np.where(ok, objective.gains(xy), -np.inf)
         return goals[int(np.argmax(gains))]

@@ -10,8 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ippal.planning.base import MissionContext, Planner, PlannerState
-from ippal.planning.objective import STEP_COST_OFFSET_S, Objective
+from ippal.planning.base import MissionContext, PlannerState
+from ippal.planning.objective import STEP_COST_OFFSET_S, MapPlanner
 from ippal.uav.flight import flight_time
 
 HEADINGS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
@@ -32,7 +32,7 @@ class _Node:
         self.value = 0.0
 
 
-class MCTSPlanner(Planner):
+class MCTSPlanner(MapPlanner):
     """UCT over actions = 4 headings (image edges) x ``step_fp`` step sizes, depth ``horizon``.
 
     A simulation selects children by UCT (values normalised to [0, 1] by the range seen so far, plus
@@ -59,13 +59,11 @@ class MCTSPlanner(Planner):
         self.step_fp = [float(s) for s in step_fp]
         self.simulations, self.horizon = int(simulations), int(horizon)
         self.gamma, self.exploration = float(gamma), float(exploration)
-        self.blocks_per_footprint = int(blocks_per_footprint)
-        self.objective: Objective | None = None
+        super().__init__(blocks_per_footprint)
         self.last: dict[str, float] = {}
 
     def reset(self, context: MissionContext) -> None:
         super().reset(context)
-        self.objective = None
         unit = context.footprint_unit
         self.moves = np.array([h * s * unit for s in self.step_fp for h in HEADINGS])
         lengths = np.linalg.norm(self.moves, axis=1)
@@ -153,11 +151,7 @@ class MCTSPlanner(Planner):
         return root
 
     def next_pose(self, state: PlannerState) -> np.ndarray | None:
-        if self.objective is None:
-            self.objective = Objective(
-                state.maps, state.score_name, state.unobserved_prior, self.ctx.footprint_m, self.blocks_per_footprint
-            )
-        self.objective.sync()
+        self.objective_for(state)
         root = self.search(np.asarray(state.pose, float), state.budget_s)
         if not root.children:
             return None

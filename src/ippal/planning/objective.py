@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from ippal.mapping.terrain import TerrainMap
+from ippal.planning.base import MissionContext, Planner, PlannerState
 
 STEP_COST_OFFSET_S = 1.0
 
@@ -193,3 +194,26 @@ class Objective:
         for j in range(1, k):
             extra[:, j] = self.overlap_cells(paths[:, :j], paths[:, j : j + 1]).sum(axis=1)
         return self.gains(paths, extra) / (costs + STEP_COST_OFFSET_S)
+
+
+class MapPlanner(Planner):
+    """Base of the map-based planners: one :class:`Objective` per mission, synced at every decision."""
+
+    def __init__(self, blocks_per_footprint: int = 16) -> None:
+        if blocks_per_footprint < 1:
+            raise ValueError(f"blocks_per_footprint must be >= 1, got {blocks_per_footprint}")
+        self.blocks_per_footprint = int(blocks_per_footprint)
+        self.objective: Objective | None = None
+
+    def reset(self, context: MissionContext) -> None:
+        super().reset(context)
+        self.objective = None
+
+    def objective_for(self, state: PlannerState) -> Objective:
+        """The mission's objective over ``state.maps``, up to date with every image fused so far."""
+        if self.objective is None or self.objective.tmap is not state.maps:
+            self.objective = Objective(
+                state.maps, state.score_name, state.unobserved_prior, self.ctx.footprint_m, self.blocks_per_footprint
+            )
+        self.objective.sync()
+        return self.objective

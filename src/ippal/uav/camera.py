@@ -20,6 +20,7 @@ import numpy as np
 
 from ippal.config.schema import check
 from ippal.core.errors import IppalError
+from ippal.core.rect import Rect
 from ippal.world.resample import resize_image, resize_labels
 from ippal.world.world import World
 
@@ -48,22 +49,8 @@ class CameraConfig:
         )
 
 
-@dataclass(frozen=True)
-class Footprint:
-    """An axis-aligned footprint in world pixels: columns [x0, x1), rows [y0, y1)."""
-
-    x0: int
-    y0: int
-    x1: int
-    y1: int
-
-    @property
-    def width(self) -> int:
-        return self.x1 - self.x0
-
-    @property
-    def height(self) -> int:
-        return self.y1 - self.y0
+Footprint = Rect
+"""An axis-aligned footprint in world pixels: columns [x0, x1), rows [y0, y1)."""
 
 
 class Camera:
