@@ -1,0 +1,72 @@
+"""The tiny chain in-process with every acquisition function, the map-based planners and the mapping options."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ippal.core.imageset import ImageSet
+from ippal.learning.models import load_checkpoint
+from ippal.pipeline.chain import run_chain
+from tests.conftest import compose_params
+
+VARIANTS = {
+    "ensemble+mcts": ["acquisition=bald_ensemble", "model.ensemble_size=2", "planner=mcts", "planner.simulations=50"],
+    "entropy+frontier": ["acquisition=entropy", "planner=frontier"],
+    "novelty+local+stream": ["acquisition=novelty", "planner=local", "mapping.sensor_rate_hz=0.5"],
+    "bald+cmaes+no-prior": ["planner=cmaes", "planner.maxiter=5", "mapping.informed_prior=false"],
+}
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_variant_runs_end_to_end(name, tmp_path):
+    params = compose_params(["experiment=tiny", "tracking.enabled=false", *VARIANTS[name]])
+    run_chain(params, tmp_path, log=lambda _: None)
+    summary = json.loads((tmp_path / "metrics/summary.json").read_text())
+    assert 0 <= summary["final"]["miou"] <= 1
+    metrics = json.loads((tmp_path / "data/missions/mission_01/metrics.json").read_text())
+    assert metrics["images"] >= 2
+    labelled = ImageSet.load(tmp_path / "data/labelled/labelled_01", require_labels=True)
+    assert len(labelled) == metrics["images"] + json.loads(
+        (tmp_path / "data/missions/mission_00/metrics.json").read_text())["images"]
+    if "ensemble" in name:
+        assert len(load_checkpoint(tmp_path / "data/models/model_02/model.pt").members) == 2
+    if "novelty" in name:
+        assert metrics["novelty_database_images"] > 0
+        assert (tmp_path / "data/missions/mission_01/maps/novelty.npy").exists()
+    if "stream" in name:
+        assert metrics["stream_images"] > 0
+    if "no-prior" in name:
+        assert not (tmp_path / "data/pictures/mission_01/prior.png").exists()
+    else:
+        assert (tmp_path / "data/pictures/mission_01/prior.png").exists()
+
+
+def test_human_labelling_through_the_chain(tmp_path):
+    """The label stage stops with the list of missing labels, then continues once they exist."""
+    import cv2
+
+    from ippal.labelling.human import LabelsMissing
+    from ippal.pipeline import label, mission, pretrain, tile_dataset
+    from ippal.world.world import World
+
+    params = compose_params(["experiment=tiny", "tracking.enabled=false", "labelling.mode=human",
+                             "labelling.label_format=index"])
+    for step in (tile_dataset.run, pretrain.run):
+        step(params, tmp_path)
+    mission.run(params, tmp_path, 0)
+    with pytest.raises(LabelsMissing, match="label files missing"):
+        label.run(params, tmp_path, 0)
+    folder = tmp_path / "labelling" / "mission_00"
+    collected = ImageSet.load(tmp_path / "data/missions/mission_00/collected")
+    from ippal.labelling.oracle import oracle_labels
+    from ippal.uav.camera import Camera, CameraConfig
+
+    truth = oracle_labels(collected, World.load(tmp_path / "data/world"),
+                          Camera(CameraConfig(altitude_m=16.0, resolution_px=(32, 32)))).labels
+    for i, lab in enumerate(truth):
+        cv2.imwrite(str(folder / "labels" / f"{i:03d}.png"), lab)
+    label.run(params, tmp_path, 0)
+    labelled = ImageSet.load(tmp_path / "data/labelled/labelled_00", require_labels=True)
+    assert (labelled.labels == truth).all() and labelled.records[0]["labelled_by"] == "human"
