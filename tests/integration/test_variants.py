@@ -28,8 +28,10 @@ def test_variant_runs_end_to_end(name, tmp_path):
     metrics = json.loads((tmp_path / "data/missions/mission_01/metrics.json").read_text())
     assert metrics["images"] >= 2
     labelled = ImageSet.load(tmp_path / "data/labelled/labelled_01", require_labels=True)
-    assert len(labelled) == metrics["images"] + json.loads(
-        (tmp_path / "data/missions/mission_00/metrics.json").read_text())["images"]
+    assert (
+        len(labelled)
+        == metrics["images"] + json.loads((tmp_path / "data/missions/mission_00/metrics.json").read_text())["images"]
+    )
     if "ensemble" in name:
         assert len(load_checkpoint(tmp_path / "data/models/model_02/model.pt").members) == 2
     if "novelty" in name:
@@ -51,8 +53,9 @@ def test_human_labelling_through_the_chain(tmp_path):
     from ippal.pipeline import label, mission, pretrain, tile_dataset
     from ippal.world.world import World
 
-    params = compose_params(["experiment=tiny", "tracking.enabled=false", "labelling.mode=human",
-                             "labelling.label_format=index"])
+    params = compose_params(
+        ["experiment=tiny", "tracking.enabled=false", "labelling.mode=human", "labelling.label_format=index"]
+    )
     for step in (tile_dataset.run, pretrain.run):
         step(params, tmp_path)
     mission.run(params, tmp_path, 0)
@@ -63,8 +66,9 @@ def test_human_labelling_through_the_chain(tmp_path):
     from ippal.labelling.oracle import oracle_labels
     from ippal.uav.camera import Camera, CameraConfig
 
-    truth = oracle_labels(collected, World.load(tmp_path / "data/world"),
-                          Camera(CameraConfig(altitude_m=16.0, resolution_px=(32, 32)))).labels
+    truth = oracle_labels(
+        collected, World.load(tmp_path / "data/world"), Camera(CameraConfig(altitude_m=16.0, resolution_px=(32, 32)))
+    ).labels
     for i, lab in enumerate(truth):
         cv2.imwrite(str(folder / "labels" / f"{i:03d}.png"), lab)
     label.run(params, tmp_path, 0)
