@@ -64,8 +64,9 @@ def unet_everywhere(p: float) -> UNet:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     args = parser.parse_args()
-    torch.set_num_threads(2)
+    torch.set_num_threads(args.threads)
     train_set = ImageSet.load("data/sets/pretrain", require_labels=True)
     val_set = ImageSet.load("data/sets/pretrain_val", require_labels=True)
     target = ImageSet.load("data/sets/val", require_labels=True)
