@@ -4,8 +4,10 @@ Paper scale (ISPRS Potsdam in the paper): a 6000 x 6000-cell map at 0.15 m (900 
 (60 m) footprint, 7 classes, 1800 s budget; CMA-ES 45 iterations x population 12 x horizon 5; MCTS
 1000 simulations x horizon 5. The map first receives ``--images`` fused training images (random
 positions and scores), then each planner makes ``--decisions`` decisions, a new image being fused
-before each one as in a mission. Prints a Markdown table (median and worst decision, the planner's
-peak extra memory measured with tracemalloc, and the process's peak resident memory).
+before each one as in a mission. Prints a Markdown table: median and worst decision within a mission,
+the first decision of a mission (it builds the objective's block sums from the whole map), the
+planner's peak extra memory (tracemalloc, over ``--traced`` extra decisions: tracing slows every
+allocation, so timed decisions are not traced) and the process's peak resident memory.
 
 Usage: python benchmarks/planner_latency.py [--cells 6000] [--decisions 20] [--planners local frontier ...]
 Results are recorded in docs/benchmarks.md.
@@ -67,6 +69,7 @@ def main() -> None:
     parser.add_argument("--classes", type=int, default=7)
     parser.add_argument("--images", type=int, default=150)
     parser.add_argument("--decisions", type=int, default=20)
+    parser.add_argument("--traced", type=int, default=3, help="extra decisions measured for memory")
     parser.add_argument("--planners", nargs="*", default=list(PLANNERS))
     args = parser.parse_args()
     rng = np.random.default_rng(0)
@@ -84,34 +87,43 @@ def main() -> None:
         f"map {args.cells} x {args.cells} cells ({size:.0f} m at {cell} m), footprint {args.footprint_cells} cells, "
         f"{args.classes} classes, {args.images} images fused in {setup:.1f} s; {args.decisions} decisions each\n"
     )
-    print("| planner | median ms | worst ms | planner peak extra MiB | process peak RSS MiB |")
-    print("|---|---|---|---|---|")
+    print("| planner | median ms | worst ms | mission start ms | planner peak extra MiB | process peak RSS MiB |")
+    print("|---|---|---|---|---|---|")
     for name in args.planners:
         planner = PLANNERS[name]()
         ctx = MissionContext(bounds, 30.0, (fp, fp), DynamicsConfig(), grid, 1800.0, 0, np.random.default_rng(1))
-        planner.reset(ctx)
         pose = np.array([bounds[0], bounds[1], 30.0])
-        _, scores = fuse_random(tmap, rng, fp, cell, pose)
-        planner.next_pose(PlannerState(pose, 1800.0, tmap, "uncertainty", 0.1, scores, 0))  # warm-up (imports)
-        times, peaks = [], []
         budget = 1800.0
-        for step in range(args.decisions):
-            _, scores = fuse_random(tmap, rng, fp, cell, pose)
-            state = PlannerState(pose, budget, tmap, "uncertainty", 0.1, scores, step + 1)
-            tracemalloc.start()
-            t = time.perf_counter()
-            goal = planner.next_pose(state)
-            times.append((time.perf_counter() - t) * 1000)
-            peaks.append(tracemalloc.get_traced_memory()[1] / 2**20)
-            tracemalloc.stop()
-            if goal is None:
+        times, starts, peaks = [], [], []
+        fresh = True
+        # Timed decisions first (no tracing: tracemalloc slows every allocation), then a few traced ones.
+        for step in range(args.decisions + args.traced):
+            if fresh:
                 planner.reset(ctx)
                 budget = 1800.0
-                continue
-            budget -= float(planner.cost(pose, goal))
-            pose = goal
+            _, scores = fuse_random(tmap, rng, fp, cell, pose)
+            state = PlannerState(pose, budget, tmap, "uncertainty", 0.1, scores, step)
+            traced = step >= args.decisions
+            if traced:
+                tracemalloc.start()
+            t = time.perf_counter()
+            goal = planner.next_pose(state)
+            elapsed = (time.perf_counter() - t) * 1000
+            if traced:
+                peaks.append(tracemalloc.get_traced_memory()[1] / 2**20)
+                tracemalloc.stop()
+            else:
+                (starts if fresh else times).append(elapsed)
+            fresh = goal is None
+            if goal is not None:
+                budget -= float(planner.cost(pose, goal))
+                pose = goal
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-        print(f"| {name} | {np.median(times):.2f} | {max(times):.2f} | {max(peaks):.1f} | {rss:.0f} |")
+        print(
+            f"| {name} | {np.median(times):.2f} | {max(times):.2f} | {max(starts):.1f} "
+            f"| {max(peaks):.1f} | {rss:.0f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

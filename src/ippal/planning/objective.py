@@ -27,6 +27,7 @@ from ippal.mapping.terrain import TerrainMap
 from ippal.planning.base import MissionContext, Planner, PlannerState
 
 STEP_COST_OFFSET_S = 1.0
+STRIP_CELLS = 2**21  # map cells summed at a time when the block sums are built
 
 
 class BlockMaps:
@@ -44,7 +45,9 @@ class BlockMaps:
         self.observed = np.zeros((self.bh, self.bw), np.float64)
         self.area = np.zeros((self.bh, self.bw), np.float64)
         self._seen = 0
-        self._refresh(0, self.bh, 0, self.bw)
+        rows = max(1, STRIP_CELLS // max(1, w * self.block))  # block rows per strip: bounded temporaries
+        for by in range(0, self.bh, rows):
+            self._refresh(by, min(self.bh, by + rows), 0, self.bw)
         self._seen = len(tmap.updates)
         self._tables()
 
