@@ -102,8 +102,9 @@ def test_parallel_jobs_through_a_local_tracking_server(project_root, tmp_path):
     assert len(parents) == 2
     for parent in parents:
         assert sum(r.data.tags.get("mlflow.parentRunId") == parent.info.run_id for r in runs) >= 7
-        artifacts = {a.path for a in client.list_artifacts(parent.info.run_id, "results")}
-        assert "results/active_learning.png" in artifacts
+        # Artifacts went through the server (mlflow-artifacts:/ URIs) into its artifact destination.
+        stored = list(tmp_path.glob(f"mlartifacts/**/{parent.info.run_id}/artifacts/results/active_learning.png"))
+        assert len(stored) == 1
 
 
 def test_submitit_local_launcher(project_root, tmp_path):
@@ -146,3 +147,32 @@ def test_report_images_to_reach_coverage(tmp_path):
     assert summary["groups"]["coverage / bald_mc"]["final_miou"] == pytest.approx([0.5, 0.0])
     assert "cmaes / bald_mc | 2 |" in (tmp_path / "report.md").read_text()
     assert summarise([])["groups"] == {}
+
+
+def test_sweep_callback_pickles_without_its_server_handle():
+    """joblib pickles Hydra's callbacks into its workers; a running server's handle must not go along."""
+    import pickle
+    import threading
+
+    from ippal.sweep import SweepCallback
+
+    callback = SweepCallback(tracking="server", port=5080)
+    callback.server = threading.Lock()  # stands for the Popen handle: not picklable
+    copy = pickle.loads(pickle.dumps(callback))
+    assert copy.server is None and copy.tracking == "server" and copy.port == 5080
+    assert callback.server is not None
+
+
+def test_server_mode_refuses_a_busy_port(project_root, tmp_path):
+    """A server left by an interrupted sweep must not silently receive the new sweep's runs."""
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        result = sweep(
+            project_root, tmp_path, "planner=coverage", "seed=0", "sweep.tracking=server", f"sweep.port={port}"
+        )
+    assert result.returncode != 0
+    assert f"sweep.port={port}" in result.stderr and "already in use" in result.stderr

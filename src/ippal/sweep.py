@@ -16,7 +16,9 @@ comparison report (:mod:`ippal.report.sweep`).
 
 from __future__ import annotations
 
+import atexit
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -35,6 +37,7 @@ from ippal.config.resolvers import register_resolvers
 register_resolvers()
 CONF_DIR = str((find_project_root() / "conf") if "IPPAL_CONF" not in os.environ else Path(os.environ["IPPAL_CONF"]))
 SERVER_ENV = "IPPAL_SWEEP_TRACKING_URI"
+SETUP_ERROR_ENV = "IPPAL_SWEEP_SETUP_ERROR"  # Hydra turns callback exceptions into warnings
 
 
 def experiment_params(cfg: DictConfig) -> DictConfig:
@@ -72,6 +75,8 @@ def main(cfg: DictConfig) -> float:
 
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
     job_dir = Path(HydraConfig.get().runtime.output_dir)
+    if os.environ.get(SETUP_ERROR_ENV):
+        raise IppalError(f"the sweep's MLflow set-up failed, no job runs: {os.environ[SETUP_ERROR_ENV]}")
     params = experiment_params(cfg)
     try:
         run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), log=lambda m: print(f"{job_dir.name}: {m}"))
@@ -93,7 +98,23 @@ class SweepCallback(Callback):
         self.report = bool(report)
         self.server: subprocess.Popen | None = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # Parallel launchers (joblib) pickle the callbacks into every worker; the server process
+        # handle (thread locks) stays with the launching process, which alone stops the server.
+        state = self.__dict__.copy()
+        state["server"] = None
+        return state
+
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        os.environ.pop(SETUP_ERROR_ENV, None)
+        try:
+            self._prepare_tracking(config)
+        except Exception as exc:
+            # Hydra only warns about a failing callback and starts the jobs anyway; they check this.
+            os.environ[SETUP_ERROR_ENV] = f"{type(exc).__name__}: {exc}"
+            raise
+
+    def _prepare_tracking(self, config: DictConfig) -> None:
         params = experiment_params(config)
         from ippal.config.schema import from_config
         from ippal.tracking.config import TrackingConfig
@@ -108,6 +129,11 @@ class SweepCallback(Callback):
                 raise ValueError(
                     "sweep.tracking=server runs a local server on a sqlite database; set tracking.uri "
                     "to null or sqlite:///... (or point tracking.uri at your own server)"
+                )
+            if _port_in_use(self.port):
+                raise RuntimeError(
+                    f"sweep.port={self.port}: 127.0.0.1:{self.port} is already in use (another MLflow server, "
+                    "perhaps of an interrupted sweep?); stop it or choose another sweep.port"
                 )
             artifacts = root / "mlartifacts"
             self.server = subprocess.Popen(
@@ -131,6 +157,7 @@ class SweepCallback(Callback):
                 stderr=subprocess.DEVNULL,
                 env={**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"},
             )
+            atexit.register(self._stop_server)  # also when a job fails and on_multirun_end never comes
             uri = f"http://127.0.0.1:{self.port}"
             _wait_for(uri + "/health", 90.0)
             os.environ[SERVER_ENV] = uri
@@ -152,13 +179,23 @@ class SweepCallback(Callback):
                     sweep_dir = _original_cwd() / sweep_dir
                 write_report(sweep_dir, experiment_params(config))
         finally:
-            if self.server is not None:
-                self.server.terminate()
-                try:
-                    self.server.wait(timeout=20)
-                except subprocess.TimeoutExpired:
-                    self.server.kill()
-                os.environ.pop(SERVER_ENV, None)
+            self._stop_server()
+
+    def _stop_server(self) -> None:
+        if self.server is None:
+            return
+        server, self.server = self.server, None
+        server.terminate()
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            server.kill()
+        os.environ.pop(SERVER_ENV, None)
+
+
+def _port_in_use(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
 
 
 def _wait_for(url: str, timeout: float) -> None:
