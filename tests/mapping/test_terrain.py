@@ -105,3 +105,20 @@ def test_summed_area_table_matches_direct_sums():
     xs1 = np.array([50, 20])
     ys1 = np.array([40, 25])
     np.testing.assert_allclose(sat.sums(xs0, ys0, xs1, ys1), [layer.sum(), layer[5:25, 10:20].sum()], rtol=1e-6)
+
+
+def test_summed_area_fractional_rectangles_are_exact_for_piecewise_constant_layers():
+    """Fractional corners interpolate the table: exact when the layer is constant within each cell."""
+    rng = np.random.default_rng(4)
+    layer = rng.random((12, 9))
+    fine = np.kron(layer, np.ones((10, 10)))  # each cell split into 10 x 10 sub-cells
+    sat = SummedArea(layer)
+    x0, x1 = np.sort(rng.integers(0, 91, (2, 30)), axis=0)
+    y0, y1 = np.sort(rng.integers(0, 121, (2, 30)), axis=0)
+    direct = [fine[a:b, c:d].sum() / 100 for a, b, c, d in zip(y0, y1, x0, x1, strict=True)]
+    np.testing.assert_allclose(sat.area_sums(x0 / 10, y0 / 10, x1 / 10, y1 / 10), direct, rtol=1e-9, atol=1e-9)
+    for i in range(5):
+        scalar = sat.area_sum(x0[i] / 10, y0[i] / 10, x1[i] / 10, y1[i] / 10)
+        assert scalar == pytest.approx(direct[i], rel=1e-9, abs=1e-9)
+    # Corners outside the layer are clipped to it.
+    assert sat.area_sum(-3.0, -1.0, 20.0, 30.0) == pytest.approx(layer.sum())

@@ -121,4 +121,4 @@ def test_incremental_block_sums_follow_fusions():
     assert obj.score_sums(np.array([64.0, 64.0]))[()] == pytest.approx(2.0 * 32 * 32)
     assert obj.train_sums(np.array([64.0, 64.0]))[()] == pytest.approx(32 * 32)
     fresh = Objective(tmap, "uncertainty", 0.5, (32.0, 32.0))
-    np.testing.assert_allclose(fresh.maps.score_table, obj.maps.score_table)
+    np.testing.assert_allclose(fresh.maps.score_sat.table, obj.maps.score_sat.table)

@@ -10,9 +10,9 @@ divide each step's gain by its flight cost, value = gain / (cost + 1 s), and for
 a candidate path: every earlier pose of the path adds one training image, so T(p_j) grows by the
 overlap area of the footprints of p_1 .. p_{j-1} with p_j's. No map is copied.
 
-Footprint sums come from summed-area tables of *block sums* (blocks of ``block`` x ``block`` cells,
-about 1/16 of a footprint side), kept up to date incrementally from the map's update log: only the
-blocks under the last fused image are recomputed, so a decision costs O(blocks), not O(cells), even on
+Footprint sums come from summed-area tables (:class:`ippal.mapping.sums.SummedArea`) of *block sums*
+(blocks of ``block`` x ``block`` cells, about 1/16 of a footprint side), kept up to date incrementally
+from the map's update log: only the blocks under the last fused image are recomputed, so a decision costs O(blocks), not O(cells), even on
 a 6000 x 6000 map. Footprint edges that fall inside a block are handled by interpolating the table
 bilinearly, exact for layers that are constant within blocks.
 """
@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from ippal.mapping.sums import SummedArea
 from ippal.mapping.terrain import TerrainMap
 from ippal.planning.base import MissionContext, Planner, PlannerState
 
@@ -66,8 +67,8 @@ class BlockMaps:
             target[by0:by1, bx0:bx1] = padded.reshape(by1 - by0, b, bx1 - bx0, b).sum(axis=(1, 3))
 
     def _tables(self) -> None:
-        self.score_table = _table(self.score)
-        self.train_table = _table(self.train)
+        self.score_sat = SummedArea(self.score)
+        self.train_sat = SummedArea(self.train)
 
     def sync(self) -> None:
         """Bring the block sums up to date with the rectangles fused since the last call."""
@@ -83,46 +84,6 @@ class BlockMaps:
     def explored(self, threshold: float = 0.5) -> np.ndarray:
         """(bh, bw) bool: blocks whose observed share reaches ``threshold``."""
         return self.observed >= threshold * np.maximum(self.area, 1.0)
-
-
-def _table(layer: np.ndarray) -> np.ndarray:
-    table = np.zeros((layer.shape[0] + 1, layer.shape[1] + 1), np.float64)
-    np.cumsum(np.cumsum(layer, axis=0), axis=1, out=table[1:, 1:])
-    return table
-
-
-def _lookup(table: np.ndarray, bx: np.ndarray, by: np.ndarray) -> np.ndarray:
-    """Bilinear interpolation of a summed-area table at fractional block coordinates."""
-    h, w = table.shape[0] - 1, table.shape[1] - 1
-    bx = np.clip(bx, 0.0, w)
-    by = np.clip(by, 0.0, h)
-    x0 = np.minimum(np.floor(bx).astype(np.int64), w - 1)
-    y0 = np.minimum(np.floor(by).astype(np.int64), h - 1)
-    fx, fy = bx - x0, by - y0
-    t00, t01 = table[y0, x0], table[y0, x0 + 1]
-    t10, t11 = table[y0 + 1, x0], table[y0 + 1, x0 + 1]
-    return (t00 * (1 - fx) + t01 * fx) * (1 - fy) + (t10 * (1 - fx) + t11 * fx) * fy
-
-
-def _lookup_scalar(table: np.ndarray, bx: float, by: float) -> float:
-    h, w = table.shape[0] - 1, table.shape[1] - 1
-    bx = min(max(bx, 0.0), float(w))
-    by = min(max(by, 0.0), float(h))
-    x0, y0 = min(int(bx), w - 1), min(int(by), h - 1)
-    fx, fy = bx - x0, by - y0
-    row0, row1 = table[y0], table[y0 + 1]
-    top = row0[x0] * (1 - fx) + row0[x0 + 1] * fx
-    bottom = row1[x0] * (1 - fx) + row1[x0 + 1] * fx
-    return float(top * (1 - fy) + bottom * fy)
-
-
-def _rect_scalar(table: np.ndarray, x0: float, y0: float, x1: float, y1: float) -> float:
-    return (
-        _lookup_scalar(table, x1, y1)
-        - _lookup_scalar(table, x0, y1)
-        - _lookup_scalar(table, x1, y0)
-        + _lookup_scalar(table, x0, y0)
-    )
 
 
 class Objective:
@@ -153,17 +114,16 @@ class Objective:
         b = self.block_m
         return (xy[..., 0] - hw) / b, (xy[..., 1] - hh) / b, (xy[..., 0] + hw) / b, (xy[..., 1] + hh) / b
 
-    def _sums(self, table: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        x0, y0, x1, y1 = self._corners(xy)
-        return _lookup(table, x1, y1) - _lookup(table, x0, y1) - _lookup(table, x1, y0) + _lookup(table, x0, y0)
+    def _sums(self, sat: SummedArea, xy: np.ndarray) -> np.ndarray:
+        return sat.area_sums(*self._corners(xy))
 
     def score_sums(self, xy: np.ndarray) -> np.ndarray:
         """Sum of the acquisition layer under footprints centred at ``xy`` (..., 2) metres."""
-        return self._sums(self.maps.score_table, np.asarray(xy, float))
+        return self._sums(self.maps.score_sat, np.asarray(xy, float))
 
     def train_sums(self, xy: np.ndarray) -> np.ndarray:
         """Sum of the training counts under footprints centred at ``xy`` (..., 2) metres."""
-        return self._sums(self.maps.train_table, np.asarray(xy, float))
+        return self._sums(self.maps.train_sat, np.asarray(xy, float))
 
     def gains(self, xy: np.ndarray, extra_train: np.ndarray | float = 0.0) -> np.ndarray:
         """S / (T + extra + 1) for footprints at ``xy``; ``extra_train`` adds simulated training counts."""
@@ -175,8 +135,8 @@ class Objective:
         hw, hh = self.footprint_m[0] / 2, self.footprint_m[1] / 2
         b = self.block_m
         x0, y0, x1, y1 = (x - hw) / b, (y - hh) / b, (x + hw) / b, (y + hh) / b
-        s = _rect_scalar(self.maps.score_table, x0, y0, x1, y1)
-        t = _rect_scalar(self.maps.train_table, x0, y0, x1, y1)
+        s = self.maps.score_sat.area_sum(x0, y0, x1, y1)
+        t = self.maps.train_sat.area_sum(x0, y0, x1, y1)
         return s / (t + extra_train + 1.0)
 
     def overlap_cells(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
