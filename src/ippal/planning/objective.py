@@ -12,9 +12,9 @@ overlap area of the footprints of p_1 .. p_{j-1} with p_j's. No map is copied.
 
 Footprint sums come from summed-area tables (:class:`ippal.mapping.sums.SummedArea`) of *block sums*
 (blocks of ``block`` x ``block`` cells, about 1/16 of a footprint side), kept up to date incrementally
-from the map's update log: only the blocks under the last fused image are recomputed, so a decision costs O(blocks), not O(cells), even on
-a 6000 x 6000 map. Footprint edges that fall inside a block are handled by interpolating the table
-bilinearly, exact for layers that are constant within blocks.
+from the map's update log: only the blocks under the last fused image are recomputed, so a decision
+costs O(blocks), not O(cells), even on a 6000 x 6000 map. Footprint edges that fall inside a block are
+handled by interpolating the table bilinearly, exact for layers that are constant within blocks.
 """
 
 from __future__ import annotations
