@@ -90,3 +90,87 @@ def test_class_weights_inverse_sqrt():
     assert w[1] / w[0] == pytest.approx(3.0)
     assert 0.9 * w[0] + 0.1 * w[1] == pytest.approx(1.0)
     assert class_weights(labels, 3, 255, "none") is None
+
+
+def _tiny(data, n_train=24, n_val=8):
+    train, test = data
+    return train.subset(range(n_train)), test.subset(range(n_val))
+
+
+def test_selection_keeps_the_first_of_equal_scores_and_the_weights_of_that_check(data, tmp_path, monkeypatch):
+    """Only a strictly better check replaces the kept weights; the returned weights are that check's."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the best-weights folder goes here, then away
+    train, val = _tiny(data)
+    # A learning rate too small to change a prediction: every check scores the same mIoU.
+    cfg = TrainConfig(batch_size=8, max_steps=8, val_every_steps=2, patience=5, lr=1e-9, weight_decay=0.0)
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
+    result = fit(ck, train, val, cfg, 255, seed=1, dropout=0.5)
+    scores = [h["val_miou"] for h in result.history]
+    assert [h["step"] for h in result.history] == [2, 4, 6, 8] and len(set(scores)) == 1
+    assert result.best["step"] == 2 and ck.meta["best_step"] == [2]
+    assert list(tmp_path.iterdir()) == []  # the temporary checkpoint folder is removed
+    # Noisy training, stopped early: the kept step is the first maximum, and the network holds its weights.
+    cfg = TrainConfig(batch_size=8, max_steps=40, val_every_steps=4, patience=2, lr=3e-2, lr_schedule="constant")
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=2)
+    result = fit(ck, train, val, cfg, 255, seed=2, dropout=0.5)
+    scores = [h["val_miou"] for h in result.history]
+    first_max = result.history[int(np.argmax(scores))]["step"]
+    assert result.steps < 40 and first_max < result.history[-1]["step"]  # stopped early after the best check
+    assert result.best["step"] == first_max and result.best["miou"] == max(scores)
+    from ippal.learning.metrics import SegmentationMetrics
+
+    metrics = SegmentationMetrics(6, 255)
+    with torch.no_grad():
+        x = torch.from_numpy(val.images).permute(0, 3, 1, 2).float().div(255.0)
+        metrics.update(torch.softmax(ck.members[0].eval()(x), 1), val.labels)
+    assert metrics.compute([f"c{i}" for i in range(6)])["miou"] == pytest.approx(result.best["miou"], abs=1e-12)
+
+
+def test_fewer_steps_than_the_validation_interval_still_select(data):
+    train, val = _tiny(data)
+    cfg = TrainConfig(batch_size=8, max_steps=3, val_every_steps=50, lr=5e-3)
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=0)
+    result = fit(ck, train, val, cfg, 255, seed=0, dropout=0.5)
+    assert result.steps == 3 and [h["step"] for h in result.history] == [3] and result.best["step"] == 3
+
+
+def test_without_any_validation_check_the_final_weights_are_validated_and_kept(data, monkeypatch):
+    import ippal.learning.training as training
+
+    train, val = _tiny(data)
+    cfg = TrainConfig(batch_size=8, max_steps=3, val_every_steps=50, lr=5e-3)
+    monkeypatch.setattr(training, "_val_check_interval", lambda cfg: cfg.max_steps + 1)  # never checks
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=0)
+    result = fit(ck, train, val, cfg, 255, seed=0, dropout=0.5)
+    assert result.steps == 3 and result.best["step"] == 3
+    assert [h["step"] for h in result.history] == [3] and result.best["miou"] == result.history[0]["val_miou"]
+
+
+def test_segmentation_module_is_importable_at_module_level():
+    from ippal.learning import training
+
+    assert training.SegmentationModule.__qualname__ == "SegmentationModule"
+    assert training.SegmentationModule.__module__ == "ippal.learning.training"
+
+
+@pytest.mark.parametrize(
+    ("stage", "absent"),
+    [
+        ("label", ("lightning", "torch", "mlflow")),
+        ("tile_dataset", ("lightning", "torch", "mlflow")),
+        ("mission", ("lightning",)),
+        ("evaluate", ("lightning",)),
+    ],
+)
+def test_stages_that_do_not_train_do_not_import_lightning(stage, absent, project_root):
+    """Lightning is imported by the training module only; the fast stages stay free of it (design.md)."""
+    import os
+    import subprocess
+    import sys
+
+    code = f"import sys, ippal.pipeline.{stage}; print(' '.join(m for m in {absent!r} if m in sys.modules))"
+    env = {**os.environ, "PYTHONPATH": str(project_root / "src")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == ""

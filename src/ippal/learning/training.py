@@ -2,25 +2,30 @@
 
 Weight decay follows the paper, lambda = (1 - p) / (2 N) (p the dropout rate, N the number of training
 images), passed to AdamW as its decoupled decay coefficient (as the authors' code does), unless
-``train.weight_decay`` sets a fixed value. The best validation state is kept and returned.
+``train.weight_decay`` sets a fixed value. Lightning's ``ModelCheckpoint`` keeps the weights of the
+best validation mIoU (a strictly better check replaces them) in a temporary directory outside the
+project; they are loaded back into the network, which is returned.
 
-Lightning is imported only here, so stages that do not train start quickly.
+Lightning is imported only by this module (and tracking); stages that do not train must not import it
+(``pipeline.common`` imports :class:`TrainConfig` lazily), so that they start quickly.
 """
 
 from __future__ import annotations
 
-import copy
 import logging
 import os
 import sys
+import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+import lightning.pytorch as pl
 import numpy as np
 import torch
 import torch.nn.functional as F
+from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
 from torch import nn
 
 from ippal.config.schema import check
@@ -94,9 +99,10 @@ class TrainResult:
 
 
 def _quiet_lightning() -> None:
-    """Silence Lightning's start-up banners (GPU/TPU availability, tips); keep warnings and errors."""
-    import lightning.pytorch  # noqa: F401 - configures its loggers on import; override them afterwards
+    """Silence Lightning's start-up banners (GPU/TPU availability, tips); keep warnings and errors.
 
+    Lightning configures its loggers on import (at the top of this module); this overrides them.
+    """
     for name in (
         "lightning",
         "lightning.pytorch",
@@ -126,103 +132,117 @@ def _augment(x: torch.Tensor, y: torch.Tensor, gen: torch.Generator) -> tuple[to
     return torch.stack(xs), torch.stack(ys)
 
 
-def _make_module(
-    network: nn.Module,
-    num_classes: int,
-    ignore_index: int,
-    cfg: TrainConfig,
-    weight_decay: float,
-    seed: int,
-    class_names: list[str],
-    loss_weights: torch.Tensor | None,
-):
-    import lightning.pytorch as pl
+class SegmentationModule(pl.LightningModule):
+    """Trains ``network`` on (uint8 (B, H, W, 3) image, uint8 (B, H, W) label) batches.
 
-    class SegmentationModule(pl.LightningModule):
-        def __init__(self) -> None:
-            super().__init__()
-            self.network = network
-            self.metrics = SegmentationMetrics(num_classes, ignore_index)
-            self.gen = torch.Generator().manual_seed(seed)
-            self.register_buffer("loss_weights", loss_weights, persistent=False)
+    Cross-entropy with ``ignore_index`` and optional class weights, random flips and 90-degree
+    rotations drawn from a generator seeded with ``augment_seed``, AdamW with a cosine (or constant)
+    learning rate; validation computes :class:`SegmentationMetrics` of the deterministic network,
+    logs ``val/miou`` (and accuracy, F1, ECE) and keeps the full metrics in :attr:`last_val`.
+    """
 
-        def forward(self, x):
-            return self.network(x)
+    def __init__(
+        self,
+        network: nn.Module,
+        num_classes: int,
+        ignore_index: int,
+        cfg: TrainConfig,
+        weight_decay: float,
+        class_names: list[str],
+        loss_weights: torch.Tensor | None,
+        augment_seed: int,
+    ) -> None:
+        super().__init__()
+        self.network = network
+        self.num_classes = int(num_classes)
+        self.ignore_index = int(ignore_index)
+        self.cfg = cfg
+        self.weight_decay = float(weight_decay)
+        self.class_names = list(class_names)
+        self.metrics = SegmentationMetrics(num_classes, ignore_index)
+        self.gen = torch.Generator().manual_seed(int(augment_seed))
+        self.register_buffer("loss_weights", loss_weights, persistent=False)
+        self.last_val: dict[str, Any] = {}
 
-        def training_step(self, batch, batch_idx):
-            x, y = batch
-            x = x.permute(0, 3, 1, 2).float().div(255.0)
-            y = y.long()
-            if cfg.augment:
-                x, y = _augment(x, y, self.gen)
-            loss = F.cross_entropy(self.network(x), y, weight=self.loss_weights, ignore_index=ignore_index)
-            if not torch.isfinite(loss):
-                raise TrainingDiverged(
-                    f"training loss is {loss.item()} at step {self.global_step} "
-                    f"(lr {cfg.lr}); lower train.lr or check the labels"
-                )
-            self.log("train/loss", loss, on_step=True, on_epoch=False, prog_bar=True, batch_size=x.shape[0])
-            return loss
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.network(x)
 
-        def on_validation_epoch_start(self):
-            self.metrics = SegmentationMetrics(num_classes, ignore_index)
-
-        def validation_step(self, batch, batch_idx):
-            x, y = batch
-            x = x.permute(0, 3, 1, 2).float().div(255.0)
-            probs = torch.softmax(self.network(x), 1)
-            self.metrics.update(probs, y)
-
-        def on_validation_epoch_end(self):
-            m = self.metrics.compute(class_names)
-            self.log_dict(
-                {"val/miou": m["miou"], "val/accuracy": m["accuracy"], "val/f1": m["f1"], "val/ece": m["ece"]},
-                prog_bar=True,
+    def training_step(self, batch, batch_idx):
+        x, y = batch
+        x = x.permute(0, 3, 1, 2).float().div(255.0)
+        y = y.long()
+        if self.cfg.augment:
+            x, y = _augment(x, y, self.gen)
+        loss = F.cross_entropy(self.network(x), y, weight=self.loss_weights, ignore_index=self.ignore_index)
+        if not torch.isfinite(loss):
+            raise TrainingDiverged(
+                f"training loss is {loss.item()} at step {self.global_step} "
+                f"(lr {self.cfg.lr}); lower train.lr or check the labels"
             )
-            self.last_val = m
+        self.log("train/loss", loss, on_step=True, on_epoch=False, prog_bar=True, batch_size=x.shape[0])
+        return loss
 
-        def configure_optimizers(self):
-            opt = torch.optim.AdamW(self.network.parameters(), lr=cfg.lr, weight_decay=weight_decay)
-            if cfg.lr_schedule == "constant":
-                return opt
-            sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.max_steps, eta_min=cfg.lr * 0.02)
-            return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
+    def on_validation_epoch_start(self) -> None:
+        self.metrics = SegmentationMetrics(self.num_classes, self.ignore_index)
 
-    return SegmentationModule()
+    def validation_step(self, batch, batch_idx) -> None:
+        x, y = batch
+        x = x.permute(0, 3, 1, 2).float().div(255.0)
+        probs = torch.softmax(self.network(x), 1)
+        self.metrics.update(probs, y)
+
+    def on_validation_epoch_end(self) -> None:
+        m = self.metrics.compute(self.class_names)
+        # float64 tensors: ModelCheckpoint and EarlyStopping compare the exact mIoU, not a float32 rounding.
+        self.log_dict(
+            {f"val/{k}": torch.tensor(float(m[k]), dtype=torch.float64) for k in ("miou", "accuracy", "f1", "ece")},
+            prog_bar=True,
+        )
+        self.last_val = m
+
+    def configure_optimizers(self):
+        cfg = self.cfg
+        opt = torch.optim.AdamW(self.network.parameters(), lr=cfg.lr, weight_decay=self.weight_decay)
+        if cfg.lr_schedule == "constant":
+            return opt
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.max_steps, eta_min=cfg.lr * 0.02)
+        return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "step"}}
 
 
-def _make_keep_best():
-    import lightning.pytorch as pl
+class ValidationHistory(pl.Callback):
+    """The full validation metrics of every check while fitting, with the global step of each."""
 
-    class KeepBest(pl.Callback):
-        """Keeps a copy of the network weights at the best validation mIoU, and the history."""
+    def __init__(self) -> None:
+        self.records: list[dict[str, Any]] = []
 
-        def __init__(self) -> None:
-            self.best_score = -float("inf")
-            self.best_state: dict[str, torch.Tensor] | None = None
-            self.best_metrics: dict[str, Any] = {}
-            self.history: list[dict[str, Any]] = []
+    def on_validation_end(self, trainer: pl.Trainer, pl_module: SegmentationModule) -> None:
+        if trainer.sanity_checking:
+            return
+        self.records.append({**pl_module.last_val, "step": int(trainer.global_step)})
 
-        def on_validation_end(self, trainer, pl_module):
-            if trainer.sanity_checking:
-                return
-            m = pl_module.last_val
-            score = m["miou"] if np.isfinite(m["miou"]) else -1.0
-            self.history.append(
-                {
-                    "step": int(trainer.global_step),
-                    "val_miou": m["miou"],
-                    "val_accuracy": m["accuracy"],
-                    "val_f1": m["f1"],
-                    "val_ece": m["ece"],
-                }
-            )
-            if score > self.best_score:
-                self.best_score = score
-                self.best_state = copy.deepcopy(pl_module.network.state_dict())
-                self.best_metrics = {**m, "step": int(trainer.global_step)}
+    def at_step(self, step: int) -> dict[str, Any]:
+        """The metrics of the (first) check at ``step``."""
+        return next(r for r in self.records if r["step"] == step)
 
-    return KeepBest()
+    def summary(self) -> list[dict[str, Any]]:
+        """What ``history.json`` keeps per check: step and validation mIoU, accuracy, F1, ECE."""
+        return [
+            {"step": r["step"], **{f"val_{k}": r[k] for k in ("miou", "accuracy", "f1", "ece")}} for r in self.records
+        ]
+
+
+def _val_check_interval(cfg: TrainConfig) -> int:
+    """Steps between validation checks; at most ``max_steps``, so that every run validates at least once."""
+    return min(cfg.val_every_steps, cfg.max_steps)
+
+
+def _load_best(module: SegmentationModule, best: ModelCheckpoint) -> int | None:
+    """Load the weights ``best`` kept into ``module``; return their global step (None: none kept)."""
+    if not best.best_model_path:
+        return None
+    state = torch.load(best.best_model_path, map_location="cpu", weights_only=True)
+    module.load_state_dict(state["state_dict"])
+    return int(state["global_step"])
 
 
 def fit(
@@ -248,9 +268,6 @@ def fit(
     if len(val_set) == 0:
         raise IppalError(f"{label}: the validation set is empty; model selection needs validation images")
     _quiet_lightning()
-    import lightning.pytorch as pl
-    from lightning.pytorch.callbacks import EarlyStopping
-
     started = time.perf_counter()
     weight_decay = cfg.weight_decay if cfg.weight_decay is not None else paper_weight_decay(dropout, len(train_set))
     x_train, y_train = torch.from_numpy(train_set.images), torch.from_numpy(train_set.labels)
@@ -274,39 +291,47 @@ def fit(
         val_loader = torch.utils.data.DataLoader(
             torch.utils.data.TensorDataset(x_val, y_val), batch_size=cfg.val_batch_size
         )
-        module = _make_module(
-            network, checkpoint.num_classes, ignore_index, cfg, weight_decay, member_seed, class_names, weights
+        module = SegmentationModule(
+            network, checkpoint.num_classes, ignore_index, cfg, weight_decay, class_names, weights, member_seed
         )
-        keep = _make_keep_best()
-        callbacks = [keep, EarlyStopping(monitor="val/miou", mode="max", patience=cfg.patience, check_finite=False)]
-        trainer = pl.Trainer(
-            max_steps=cfg.max_steps,
-            min_steps=cfg.min_steps,
-            val_check_interval=min(cfg.val_every_steps, cfg.max_steps),
-            check_val_every_n_epoch=None,
-            accelerator=cfg.accelerator,
-            devices=cfg.devices,
-            precision=cfg.precision,
-            logger=logger if logger is not None else False,
-            callbacks=callbacks,
-            enable_checkpointing=False,
-            enable_model_summary=False,
-            num_sanity_val_steps=0,
-            enable_progress_bar=sys.stderr.isatty(),
-            log_every_n_steps=max(1, min(10, len(train_loader))),
-            deterministic=True,
-            max_epochs=-1,
-        )
-        trainer.fit(module, train_loader, val_loader)
-        if keep.best_state is None:  # stopped before the first validation (max_steps < val_every_steps)
-            trainer.validate(module, val_loader, verbose=False)
-            keep.best_state = copy.deepcopy(network.state_dict())
-            keep.best_metrics = {**module.last_val, "step": int(trainer.global_step)}
-        network.load_state_dict(keep.best_state)
+        history = ValidationHistory()
+        with tempfile.TemporaryDirectory(prefix="ippal-best-") as best_dir:
+            # Outside the project (DVC outputs must not see it); removed with the member's fit.
+            best_ckpt = ModelCheckpoint(
+                dirpath=best_dir, monitor="val/miou", mode="max", save_top_k=1, save_weights_only=True
+            )
+            callbacks = [
+                history,
+                best_ckpt,
+                EarlyStopping(monitor="val/miou", mode="max", patience=cfg.patience, check_finite=False),
+            ]
+            trainer = pl.Trainer(
+                max_steps=cfg.max_steps,
+                min_steps=cfg.min_steps,
+                val_check_interval=_val_check_interval(cfg),
+                check_val_every_n_epoch=None,
+                accelerator=cfg.accelerator,
+                devices=cfg.devices,
+                precision=cfg.precision,
+                logger=logger if logger is not None else False,
+                callbacks=callbacks,
+                enable_checkpointing=True,
+                enable_model_summary=False,
+                num_sanity_val_steps=0,
+                enable_progress_bar=sys.stderr.isatty(),
+                log_every_n_steps=max(1, min(10, len(train_loader))),
+                deterministic=True,
+                max_epochs=-1,
+            )
+            trainer.fit(module, train_loader, val_loader)
+            best_step = _load_best(module, best_ckpt)
+            if best_step is None:  # no validation check ran while fitting: keep the final weights
+                trainer.validate(module, val_loader, verbose=False)
+                best_step = int(trainer.global_step)
         network.cpu().eval()  # checkpoints live on the CPU; inference moves them to its device
         steps += int(trainer.global_step)
-        histories.append(keep.history)
-        best_all.append(keep.best_metrics)
+        histories.append(history.summary())
+        best_all.append(history.at_step(best_step))
     best = dict(best_all[0])
     if len(best_all) > 1:
         best["members"] = [{k: v for k, v in b.items() if not isinstance(v, dict)} for b in best_all]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -14,7 +14,9 @@ from ippal.core.imageset import ImageSet
 from ippal.learning.inference import InferenceConfig, predict
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import Checkpoint, NetworkSpec
-from ippal.learning.training import TrainConfig
+
+if TYPE_CHECKING:  # training imports Lightning; the mission and evaluate stages never train
+    from ippal.learning.training import TrainConfig
 
 
 def network_spec(params: DictConfig) -> NetworkSpec:
@@ -26,6 +28,8 @@ def inference_config(params: DictConfig) -> InferenceConfig:
 
 
 def train_config(params: DictConfig, key: str) -> TrainConfig:
+    from ippal.learning.training import TrainConfig
+
     return from_config(TrainConfig, section(params, key), key)
 
 
