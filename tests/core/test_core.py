@@ -87,3 +87,11 @@ def test_imageset_load_errors(tmp_path):
     np.save(tmp_path / "unlabelled" / "labels.npy", np.zeros((2, 4, 4), np.uint8))
     with pytest.raises(DataError, match="inconsistent image set"):
         ImageSet.load(tmp_path / "unlabelled")
+
+
+def test_derive_seed_narrow_seeds_are_the_low_bits_of_the_same_hash():
+    wide = derive_seed(7, "member", 1)
+    assert derive_seed(7, "member", 1, bits=32) == wide & (2**32 - 1) < 2**32
+    assert derive_seed(7, "member", 1, bits=32) != derive_seed(7, "member", 2, bits=32)
+    with pytest.raises(ValueError, match="bits must be between 1 and 63"):
+        derive_seed(7, "x", bits=64)

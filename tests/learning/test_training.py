@@ -174,3 +174,31 @@ def test_stages_that_do_not_train_do_not_import_lightning(stage, absent, project
     env = {**os.environ, "PYTHONPATH": str(project_root / "src")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.strip() == ""
+
+
+def test_member_seeds_are_derived_from_the_run_seed(data, monkeypatch):
+    """Every member's Lightning seed comes from derive_seed(seed, "member", k), not from seed offsets."""
+    import lightning.pytorch as pl
+
+    from ippal.core.seeding import derive_seed
+
+    seen = []
+    real = pl.seed_everything
+    monkeypatch.setattr(pl, "seed_everything", lambda s, **kw: seen.append(s) or real(s, **kw))
+    train, val = _tiny(data, 16, 4)
+    spec = NetworkSpec(SPEC.target, SPEC.kwargs, ensemble_size=2)
+    ck = new_checkpoint(spec, [f"c{i}" for i in range(6)], seed=4)
+    fit(ck, train, val, TrainConfig(batch_size=8, max_steps=2, val_every_steps=2), 255, seed=4, dropout=0.5)
+    assert seen == [derive_seed(4, "member", k, bits=32) for k in range(2)]
+
+
+def test_new_checkpoint_members_are_initialised_from_derived_seeds():
+    from ippal.core.seeding import derive_seed
+
+    spec = NetworkSpec(SPEC.target, SPEC.kwargs, ensemble_size=2)
+    ck = new_checkpoint(spec, ["a", "b"], seed=9)
+    for k, member in enumerate(ck.members):
+        torch.manual_seed(derive_seed(9, "init", k))
+        expected = spec.build(2)
+        for a, b in zip(member.parameters(), expected.parameters(), strict=True):
+            torch.testing.assert_close(a, b, rtol=0, atol=0)

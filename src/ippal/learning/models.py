@@ -21,6 +21,7 @@ from ippal.config.schema import to_plain
 from ippal.config.targets import check_kwargs, resolve_target, split_kwargs
 from ippal.core.atomic import atomic_write_bytes
 from ippal.core.errors import ConfigError, DataError, IppalError
+from ippal.core.seeding import derive_seed
 
 FORMAT = "ippal-model/1"
 MODEL_RESERVED = ("ensemble_size",)
@@ -91,10 +92,10 @@ class Checkpoint:
 
 
 def new_checkpoint(spec: NetworkSpec, classes: Sequence[str], seed: int) -> Checkpoint:
-    """Freshly initialised members, member ``k`` seeded with ``seed + k``."""
+    """Freshly initialised members, member ``k`` seeded with ``derive_seed(seed, "init", k)``."""
     members = []
     for k in range(spec.ensemble_size):
-        torch.manual_seed(seed + k)
+        torch.manual_seed(derive_seed(seed, "init", k))
         members.append(spec.build(len(classes)))
     return Checkpoint(spec, tuple(classes), members)
 

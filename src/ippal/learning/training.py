@@ -31,6 +31,7 @@ from torch import nn
 from ippal.config.schema import check
 from ippal.core.errors import IppalError
 from ippal.core.imageset import ImageSet
+from ippal.core.seeding import derive_seed
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import Checkpoint
 
@@ -277,10 +278,10 @@ def fit(
     steps = 0
     class_names = list(checkpoint.classes)
     for k, network in enumerate(checkpoint.members):
-        member_seed = seed + 7919 * k
         network.train()
-        pl.seed_everything(member_seed, workers=True, verbose=False)
-        loader_gen = torch.Generator().manual_seed(member_seed)
+        # Lightning's seed_everything (Python, NumPy, torch: dropout masks) takes 32-bit seeds.
+        pl.seed_everything(derive_seed(seed, "member", k, bits=32), workers=True, verbose=False)
+        loader_gen = torch.Generator().manual_seed(derive_seed(seed, "member", k, "shuffle"))
         train_loader = torch.utils.data.DataLoader(
             torch.utils.data.TensorDataset(x_train, y_train),
             batch_size=cfg.batch_size,
@@ -292,7 +293,14 @@ def fit(
             torch.utils.data.TensorDataset(x_val, y_val), batch_size=cfg.val_batch_size
         )
         module = SegmentationModule(
-            network, checkpoint.num_classes, ignore_index, cfg, weight_decay, class_names, weights, member_seed
+            network,
+            checkpoint.num_classes,
+            ignore_index,
+            cfg,
+            weight_decay,
+            class_names,
+            weights,
+            derive_seed(seed, "member", k, "augment"),
         )
         history = ValidationHistory()
         with tempfile.TemporaryDirectory(prefix="ippal-best-") as best_dir:

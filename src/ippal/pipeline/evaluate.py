@@ -58,7 +58,7 @@ def run(params: DictConfig, root: Path) -> dict:
     rows = []
     for k in range(num_missions + 1):
         checkpoint = load_checkpoint(layout.model(k) / "model.pt", spec, classes)
-        seed = derive_seed(int(section(params, "seed")), "evaluate", k) % (2**31)
+        seed = derive_seed(int(section(params, "seed")), "evaluate", k)
         metrics = evaluate_checkpoint(checkpoint, test, inference, ignore, cfg.ece_bins, seed=seed)
         labelled = 0 if k == 0 else int(checkpoint.meta["train_images"])
         rows.append({"iteration": k, "labelled_images": labelled, **metrics})

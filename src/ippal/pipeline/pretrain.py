@@ -19,6 +19,7 @@ from ippal.config.params import section
 from ippal.core.atomic import atomic_output_dir
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
+from ippal.core.seeding import derive_seed
 from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import new_checkpoint
 from ippal.learning.training import fit
@@ -77,7 +78,7 @@ def run(params: DictConfig, root: Path) -> dict:
                 checkpoint, target_val, deterministic, target_classes.ignore_index
             )
         else:
-            torch.manual_seed(seed)
+            torch.manual_seed(derive_seed(seed, "head"))
             for member in checkpoint.members:
                 member.replace_classifier(target_classes.num_classes)
             checkpoint.classes = target_classes.names

@@ -30,7 +30,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     classes = labelled.meta["classes"]["names"]
     checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
     cfg = train_config(params, "train")
-    seed = derive_seed(int(section(params, "seed")), "retrain", iteration) % (2**31)
+    seed = derive_seed(int(section(params, "seed")), "retrain", iteration)
     ignore = int(labelled.meta["classes"].get("ignore_index", 255))
     with tracked_step(
         params,
