@@ -16,6 +16,7 @@ import time
 import torch
 import torch.nn.functional as F
 
+from ippal.acquisition.uncertainty import BALD
 from ippal.learning.erfnet import ERFNet
 from ippal.learning.inference import InferenceConfig, mc_dropout_mode, predict
 from ippal.learning.unet import UNet
@@ -79,7 +80,7 @@ def measure(make, size: int, batch: int, samples: int, seconds: float, device: t
         infer = batch / timed(lambda: net(x), seconds, sync)
     images = (torch.rand(batch, size, size, 3) * 255).to(torch.uint8).numpy()
     cfg = InferenceConfig("mc_dropout", samples=samples, chunk_size=batch * samples)
-    batched = batch / timed(lambda: predict([net], images, cfg, device=device), seconds, sync)
+    batched = batch / timed(lambda: predict([net], images, cfg, BALD.needs, device=device), seconds, sync)
 
     def sequential():
         with torch.inference_mode(), mc_dropout_mode(net):

@@ -21,7 +21,7 @@ import io
 import numpy as np
 import torch
 
-from ippal.acquisition.uncertainty import bald_from_prediction
+from ippal.acquisition.uncertainty import BALD, bald_from_prediction
 from ippal.core.imageset import ImageSet
 from ippal.learning.erfnet import ERFNet
 from ippal.learning.inference import InferenceConfig, predict
@@ -105,7 +105,7 @@ def main() -> None:
         scores, means = [], []
         for s in (val_set, target):
             torch.manual_seed(0)
-            pred = predict(ck.members, s.images, InferenceConfig("mc_dropout", samples=16))
+            pred = predict(ck.members, s.images, InferenceConfig("mc_dropout", samples=16), BALD.needs)
             wrong = (pred.labels.numpy() != s.labels).ravel()
             bald = bald_from_prediction(pred).numpy().ravel()
             scores.append(auroc(bald, wrong))

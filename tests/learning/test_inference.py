@@ -4,7 +4,7 @@ import torch
 
 from ippal.config.schema import from_config
 from ippal.core.errors import ConfigError
-from ippal.learning.inference import InferenceConfig, entropy, mc_dropout_mode, predict
+from ippal.learning.inference import InferenceConfig, Needs, entropy, mc_dropout_mode, predict, sample_count
 from ippal.learning.unet import UNet
 
 
@@ -19,7 +19,8 @@ def images(n=3, size=16):
 
 
 def test_mc_dropout_statistics_are_consistent(net):
-    pred = predict([net], images(), InferenceConfig("mc_dropout", samples=6, chunk_size=8), want_features=True)
+    cfg = InferenceConfig("mc_dropout", samples=6, chunk_size=8)
+    pred = predict([net], images(), cfg, Needs(mean_entropy=True, features=True))
     assert pred.probs.shape == (3, 4, 16, 16) and pred.samples == 6
     torch.testing.assert_close(pred.probs.sum(1), torch.ones(3, 16, 16))
     # Jensen: the entropy of the mean is at least the mean entropy (BALD >= 0).
@@ -42,7 +43,7 @@ def test_chunking_does_not_change_the_result(net):
 
 
 def test_deterministic_pass_has_no_epistemic_part(net):
-    pred = predict([net], images(), InferenceConfig("deterministic"))
+    pred = predict([net], images(), InferenceConfig("deterministic"), Needs(mean_entropy=True))
     torch.testing.assert_close(pred.mean_entropy, entropy(pred.probs))
     again = predict([net], images(), InferenceConfig("deterministic"))
     torch.testing.assert_close(pred.probs, again.probs)
@@ -72,3 +73,21 @@ def test_bayesian_methods_need_two_samples():
         from_config(InferenceConfig, {"method": "mc_dropout", "samples": 1}, "inference")
     with pytest.raises(ValueError, match="at least 2 members"):
         predict([UNet(2, base=8)], images(1), InferenceConfig("ensemble"))
+
+
+def test_predict_computes_exactly_what_is_asked_for(net):
+    cfg = InferenceConfig("mc_dropout", samples=4)
+    torch.manual_seed(3)
+    full = predict([net], images(), cfg, Needs(mean_entropy=True, features=True))
+    torch.manual_seed(3)
+    bare = predict([net], images(), cfg)
+    assert bare.mean_entropy is None and bare.features is None and bare.samples == 4
+    torch.testing.assert_close(bare.probs, full.probs, rtol=0, atol=0)  # same masks, same mean
+    feats = predict([net], images(), InferenceConfig("deterministic"), Needs(features=True))
+    assert feats.mean_entropy is None and feats.features.shape == (3, net.feature_channels, 2, 2)
+
+
+def test_sample_count_per_method():
+    assert sample_count(InferenceConfig("deterministic"), 3) == 1
+    assert sample_count(InferenceConfig("mc_dropout", samples=5), 1) == 5
+    assert sample_count(InferenceConfig("ensemble"), 3) == 3

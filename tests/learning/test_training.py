@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from ippal.acquisition.uncertainty import bald_from_prediction
+from ippal.acquisition.uncertainty import BALD, bald_from_prediction
 from ippal.core.errors import IppalError
 from ippal.core.imageset import ImageSet
 from ippal.learning.inference import InferenceConfig, predict
@@ -53,7 +53,7 @@ def test_bald_is_higher_on_misclassified_pixels(trained, data):
     ck, _ = trained
     _, test = data
     torch.manual_seed(0)
-    pred = predict(ck.members, test.images, InferenceConfig("mc_dropout", samples=16))
+    pred = predict(ck.members, test.images, InferenceConfig("mc_dropout", samples=16), BALD.needs)
     bald = bald_from_prediction(pred).numpy()
     wrong = pred.labels.numpy() != test.labels
     assert 0.05 < wrong.mean() < 0.95

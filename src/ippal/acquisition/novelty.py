@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 
 from ippal.acquisition.base import Acquisition
-from ippal.learning.inference import Prediction
+from ippal.learning.inference import Needs, Prediction
 
 
 class FeatureDatabase:
@@ -61,9 +61,10 @@ class FeatureDatabase:
 
 
 class Novelty(Acquisition):
-    """Per-pixel representation novelty; needs ``prediction.features``."""
+    """Per-pixel representation novelty against a database of training features."""
 
-    needs_features = True
+    needs = Needs(features=True)
+    uses_feature_database = True
     default_prior = 0.7
     layer = "novelty"
 
@@ -83,14 +84,16 @@ class Novelty(Acquisition):
             raise ValueError(f"k must be >= 1, got {k}")
         self.k = int(k)
         self.chunk = int(chunk)
-        self.pretrain_images = int(pretrain_images)
+        if pretrain_images < 0:
+            raise ValueError(f"pretrain_images must be >= 0, got {pretrain_images}")
+        self.database_pretrain_images = int(pretrain_images)
         """How many pre-training images join the database (the network was trained on them too)."""
         self.db = FeatureDatabase(max_vectors, vectors_per_image, dtype, seed)
 
     def score(self, prediction: Prediction) -> torch.Tensor:
         feats = prediction.features
         if feats is None:
-            raise ValueError("novelty needs encoder features (predict(..., want_features=True))")
+            raise ValueError("novelty needs encoder features (predict(..., needs=Novelty.needs))")
         b, c, h, w = feats.shape
         size = prediction.probs.shape[-2:]
         if len(self.db) == 0:
@@ -101,11 +104,11 @@ class Novelty(Acquisition):
     def add_training_features(self, features: torch.Tensor) -> None:
         self.db.add(features)
 
-    def refresh(self, **context) -> None:
-        """Start a new database (after re-training, features of the old model are stale)."""
+    def reset_database(self, seed: int) -> None:
+        """Start a new, empty database seeded with ``seed`` (after re-training old features are stale)."""
         self.db = FeatureDatabase(
             self.db.max_vectors,
             self.db.vectors_per_image,
             "float16" if self.db.dtype == torch.float16 else "float32",
-            int(context.get("seed", 0)),
+            int(seed),
         )

@@ -7,7 +7,7 @@ import math
 import torch
 
 from ippal.acquisition.base import Acquisition
-from ippal.learning.inference import Prediction, entropy
+from ippal.learning.inference import Needs, Prediction, entropy
 
 
 def bald_from_prediction(prediction: Prediction) -> torch.Tensor:
@@ -16,11 +16,15 @@ def bald_from_prediction(prediction: Prediction) -> torch.Tensor:
     ``I = H[mean_t p_t] - mean_t H[p_t]`` per pixel, in nats; >= 0 by Jensen's inequality (clamped
     against rounding) and 0 when all T samples agree.
     """
+    if prediction.mean_entropy is None:
+        raise ValueError("BALD needs the mean per-sample entropy (predict(..., needs=BALD.needs))")
     return torch.clamp(entropy(prediction.probs) - prediction.mean_entropy, min=0.0)
 
 
 class BALD(Acquisition):
     """BALD from MC dropout or an ensemble (needs T >= 2 samples)."""
+
+    needs = Needs(mean_entropy=True, min_samples=2)
 
     def score(self, prediction: Prediction) -> torch.Tensor:
         if prediction.samples < 2:

@@ -1,8 +1,9 @@
 """Bayesian inference: deterministic passes, MC dropout (T samples as batches) and deep ensembles.
 
-All three return a :class:`Prediction` with what the acquisition functions need from the T samples,
-without keeping the T probability tensors: the mean class probabilities, the mean over samples of
-the per-sample entropy (so BALD = H[mean] - mean H needs no second pass), and the encoder features.
+All three return a :class:`Prediction` with what the caller asks for (:class:`Needs`, which every
+acquisition function declares) without keeping the T probability tensors: the mean class
+probabilities (always), the mean over samples of the per-sample entropy (so BALD = H[mean] - mean H
+needs no second pass) and the encoder features.
 """
 
 from __future__ import annotations
@@ -55,6 +56,30 @@ class InferenceConfig:
         return torch.device(self.device)
 
 
+@dataclass(frozen=True)
+class Needs:
+    """What a consumer reads from a :class:`Prediction` besides the mean probabilities (always computed).
+
+    Attributes:
+        mean_entropy: the per-sample statistic ``Prediction.mean_entropy`` (mean over the T samples of
+            each sample's entropy).
+        features: the encoder features ``Prediction.features`` (of a deterministic pass).
+        min_samples: the fewest samples T the consumer is defined for (BALD: 2, since a single pass has
+            no epistemic part); checked against the inference method by :func:`sample_count`.
+    """
+
+    mean_entropy: bool = False
+    features: bool = False
+    min_samples: int = 1
+
+
+def sample_count(config: InferenceConfig, members: int) -> int:
+    """T, the number of samples ``config`` draws per image from a checkpoint of ``members`` networks."""
+    if config.method == "ensemble":
+        return members
+    return config.samples if config.method == "mc_dropout" else 1
+
+
 @dataclass
 class Prediction:
     """Per-pixel predictive statistics of a batch.
@@ -62,13 +87,13 @@ class Prediction:
     Attributes:
         probs: (B, K, H, W) mean class probabilities.
         mean_entropy: (B, H, W) mean over samples of each sample's entropy (nats); equals the entropy
-            of ``probs`` for a single deterministic pass.
-        features: (B, C, H/8, W/8) encoder features of a deterministic pass, or None.
+            of ``probs`` for a single deterministic pass. None unless asked for (``Needs.mean_entropy``).
+        features: (B, C, H/8, W/8) encoder features of a deterministic pass; None unless asked for.
         samples: T, the number of stochastic passes or ensemble members (1 for deterministic).
     """
 
     probs: torch.Tensor
-    mean_entropy: torch.Tensor
+    mean_entropy: torch.Tensor | None
     features: torch.Tensor | None
     samples: int
 
@@ -113,8 +138,10 @@ def has_dropout(model: nn.Module) -> bool:
 
 
 @torch.inference_mode()
-def _accumulate(forward, x: torch.Tensor, repeats: int, chunk: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mean probabilities and mean entropies of ``repeats`` passes of ``forward`` over every image.
+def _accumulate(
+    forward, x: torch.Tensor, repeats: int, chunk: int, with_entropy: bool
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Mean probabilities and (if ``with_entropy``) mean entropies of ``repeats`` passes of ``forward``.
 
     Each forward batch holds at most ``chunk`` images x repeats (the repeats of an image are adjacent,
     so Dropout2d draws an independent mask for each).
@@ -132,10 +159,11 @@ def _accumulate(forward, x: torch.Tensor, repeats: int, chunk: int) -> tuple[tor
             p = torch.softmax(forward(xs.repeat_interleave(r, dim=0)).float(), dim=1)
             p = p.view(n, r, *p.shape[1:])
             prob_sum = prob_sum + p.sum(1)
-            entropy_sum = entropy_sum + entropy(p, dim=2).sum(1)
+            if with_entropy:
+                entropy_sum = entropy_sum + entropy(p, dim=2).sum(1)
         probs_out.append(prob_sum / repeats)
         entropy_out.append(entropy_sum / repeats)
-    return torch.cat(probs_out), torch.cat(entropy_out)
+    return torch.cat(probs_out), torch.cat(entropy_out) if with_entropy else None
 
 
 @torch.inference_mode()
@@ -153,35 +181,36 @@ def predict(
     members: Sequence[nn.Module],
     images: np.ndarray | torch.Tensor,
     config: InferenceConfig,
-    want_features: bool = False,
+    needs: Needs = Needs(),
     device: torch.device | str | None = None,
 ) -> Prediction:
     """Predictive statistics of ``images`` (uint8 (B, H, W, 3) or float (B, 3, H, W)).
 
     ``mc_dropout`` uses the first member with dropout sampling, ``ensemble`` all members (one
-    deterministic pass each), ``deterministic`` one pass of the first member. Runs on ``device``
-    (default: ``config.device``); the returned tensors are on the CPU.
+    deterministic pass each), ``deterministic`` one pass of the first member. Computes the mean
+    probabilities and exactly what ``needs`` asks for beyond them. Runs on ``device`` (default:
+    ``config.device``); the returned tensors are on the CPU.
     """
     device = torch.device(device) if device is not None else config.torch_device()
     for m in members:
         m.to(device)
     x = to_input(images, device)
+    with_entropy = needs.mean_entropy
     if config.method == "ensemble":
         if len(members) < 2:
             raise ValueError(f"inference method 'ensemble' needs at least 2 members, got {len(members)}")
-        sums = [_accumulate(m.eval(), x, 1, config.chunk_size) for m in members]
+        sums = [_accumulate(m.eval(), x, 1, config.chunk_size, with_entropy) for m in members]
         probs = sum(s[0] for s in sums) / len(members)
-        mean_entropy = sum(s[1] for s in sums) / len(members)
-        samples = len(members)
+        mean_entropy = sum(s[1] for s in sums) / len(members) if with_entropy else None
     elif config.method == "mc_dropout":
         model = members[0]
         if not has_dropout(model):
             raise ValueError("inference method 'mc_dropout' needs a network with dropout (model.dropout > 0)")
         with mc_dropout_mode(model):
-            probs, mean_entropy = _accumulate(model, x, config.samples, config.chunk_size)
-        samples = config.samples
+            probs, mean_entropy = _accumulate(model, x, config.samples, config.chunk_size, with_entropy)
     else:
-        probs, mean_entropy = _accumulate(members[0].eval(), x, 1, config.chunk_size)
-        samples = 1
-    features = encoder_features(members[0], x, config.chunk_size).cpu() if want_features else None
-    return Prediction(probs.cpu(), mean_entropy.cpu(), features, samples)
+        probs, mean_entropy = _accumulate(members[0].eval(), x, 1, config.chunk_size, with_entropy)
+    features = encoder_features(members[0], x, config.chunk_size).cpu() if needs.features else None
+    return Prediction(
+        probs.cpu(), None if mean_entropy is None else mean_entropy.cpu(), features, sample_count(config, len(members))
+    )

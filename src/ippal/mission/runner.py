@@ -86,7 +86,7 @@ def fly(
         percept = perception.observe(image[None])[0]
         rect = context.grid.footprint(used[0], used[1], footprint)
         tmap.fuse(Observation(rect, percept.probs, {score_name: percept.scores}, training=True))
-        if percept.features is not None and hasattr(perception.acquisition, "add_training_features"):
+        if perception.acquisition.uses_feature_database:  # a collected image is a training image
             perception.acquisition.add_training_features(percept.features[None])
         log.poses.append(used)
         log.images.append(image)

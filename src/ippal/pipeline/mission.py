@@ -78,12 +78,16 @@ def fuse_images(
 def build_feature_database(
     perception: Perception, acquisition: Acquisition, earlier: ImageSet, pretrain: ImageSet | None, seed: int
 ) -> int:
-    """(Re)build the novelty database with the current model; returns the number of images used."""
-    acquisition.refresh(seed=seed)
-    used = 0
+    """(Re)build ``acquisition``'s feature database with the current model; returns the images used.
+
+    The database holds the features of every earlier labelled image and of the first
+    ``acquisition.database_pretrain_images`` images of ``pretrain`` (None: no pre-training images).
+    """
+    acquisition.reset_database(seed)
     sources = [earlier]
-    if pretrain is not None and getattr(acquisition, "pretrain_images", 0) > 0:
-        sources.append(pretrain.subset(np.arange(min(len(pretrain), acquisition.pretrain_images))))
+    if pretrain is not None and acquisition.database_pretrain_images > 0:
+        sources.append(pretrain.subset(np.arange(min(len(pretrain), acquisition.database_pretrain_images))))
+    used = 0
     for image_set in sources:
         for start in range(0, len(image_set), BATCH):
             acquisition.add_training_features(perception.features(image_set.images[start : start + BATCH]))
@@ -95,25 +99,28 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     set_threads()
     layout = Layout(root)
     seed = int(section(params, "seed"))
+    spec = network_spec(params)
+    inference = inference_config(params)
+    acquisition = build_acquisition(params)
+    acquisition.check_inference(inference, spec.ensemble_size)  # a mismatch stops before any loading
     world = World.load(layout.world)
     camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
     camera.check_fits(world)
     dynamics = from_config(DynamicsConfig, section(params, "uav.dynamics"), "uav.dynamics")
     mission_cfg = from_config(MissionConfig, section(params, "mission"), "mission")
     mapping_cfg = from_config(MappingConfig, section(params, "mapping"), "mapping")
-    checkpoint = load_checkpoint(layout.model(iteration) / "model.pt", network_spec(params), world.classes.names)
-    acquisition = build_acquisition(params)
+    checkpoint = load_checkpoint(layout.model(iteration) / "model.pt", spec, world.classes.names)
     planner = build_planner(params)
     earlier = ImageSet.load(layout.labelled(iteration - 1))
-    perception = Perception(checkpoint, inference_config(params), acquisition, derive_seed(seed, "mission", iteration))
+    perception = Perception(checkpoint, inference, acquisition, derive_seed(seed, "mission", iteration))
     layer = acquisition.layer
     prior_score = acquisition.prior_for(world.classes.num_classes)
     footprint = camera.footprint_size_m()
     grid = Grid.for_world(world.size_m, mapping_cfg.cell_m)
 
     database_images = 0
-    if acquisition.needs_features:
-        pretrain = ImageSet.load(layout.set("pretrain")) if getattr(acquisition, "pretrain_images", 0) else None
+    if acquisition.uses_feature_database:
+        pretrain = ImageSet.load(layout.set("pretrain")) if acquisition.database_pretrain_images > 0 else None
         database_images = build_feature_database(
             perception, acquisition, earlier, pretrain, derive_seed(seed, "novelty", iteration)
         )
