@@ -44,3 +44,47 @@ def test_stitch_grid_and_mismatch_errors():
         stitch_grid([[a, c]], [["a", "c"]])
     with pytest.raises(DataError, match="grid rows do not stitch: total widths differ"):
         stitch_grid([[a], [c]], [["a"], ["c"]])
+
+
+@pytest.mark.parametrize("suffix", [".jpg", ".png"])
+def test_file_cut_to_a_third_is_refused(tmp_path, suffix):
+    """Issue 10, 7e: OpenCV decodes a truncated JPEG with a warning and grey rows; we refuse it."""
+    rgb = np.random.default_rng(0).integers(0, 255, (120, 160, 3), dtype=np.uint8)
+    whole = tmp_path / f"whole{suffix}"
+    cv2.imwrite(str(whole), rgb[:, :, ::-1])
+    data = whole.read_bytes()
+    cut = tmp_path / f"cut{suffix}"
+    cut.write_bytes(data[: len(data) // 3])
+    kind = "JPEG" if suffix == ".jpg" else "PNG"
+    with pytest.raises(DataError, match=rf"cut{suffix}: truncated or damaged {kind} file .*copy it again"):
+        read_rgb(cut)
+    assert read_rgb(whole).shape == (120, 160, 3)
+    # Data after the end marker (camera trailers) is legal: decoded and accepted.
+    trailer = tmp_path / f"trailer{suffix}"
+    trailer.write_bytes(data + b"\x00vendor trailer" * 20)
+    np.testing.assert_array_equal(read_rgb(trailer), read_rgb(whole))
+
+
+def test_truncated_tiff_is_refused(tmp_path):
+    from PIL import Image
+
+    rgb = np.random.default_rng(1).integers(0, 255, (90, 70, 3), dtype=np.uint8)
+    Image.fromarray(rgb).save(tmp_path / "whole.tif")  # Pillow writes the IFD before the strips
+    data = (tmp_path / "whole.tif").read_bytes()
+    (tmp_path / "cut.tif").write_bytes(data[: len(data) // 3])
+    with pytest.raises(DataError, match=r"cut.tif: truncated TIFF file: its image data \(strips\) end at byte "):
+        read_rgb(tmp_path / "cut.tif")
+    np.testing.assert_array_equal(read_rgb(tmp_path / "whole.tif"), rgb)
+
+
+def test_truncated_real_tile_part_is_refused(realdata_dir, tmp_path):
+    """A Dubai tile8 part cut to a third: refused by name (skips when ../shared/realdata is absent)."""
+    part = realdata_dir / "dubai-mbrsc-hitl" / "tile8" / "images" / "image_part_001.jpg"
+    if not part.exists():
+        pytest.skip(f"{part} not found in the real data folder")
+    data = part.read_bytes()
+    cut = tmp_path / part.name
+    cut.write_bytes(data[: len(data) // 3])
+    with pytest.raises(DataError, match=r"image_part_001.jpg: truncated or damaged JPEG file"):
+        read_rgb(cut)
+    assert read_rgb(part).ndim == 3

@@ -41,3 +41,27 @@ def test_potsdam_fixture_isprs_encodings(realdata_dir):
     # Buildings are the second most frequent class of this crop of tile 2_10.
     counts = np.bincount(labels[labels != IGNORE_INDEX], minlength=6)
     assert POTSDAM_CLASSES[int(np.argsort(counts)[-2])] == "building"
+
+
+def test_a_truncated_tile_part_stops_the_dubai_world(realdata_dir, tmp_path, monkeypatch):
+    """Issue 10, 7e: a tile8 part cut to a third used to give a partly grey world; now a DataError."""
+    import shutil
+
+    from ippal.core.errors import DataError
+
+    source = realdata_dir / "dubai-mbrsc-hitl"
+    copy = tmp_path / "dubai-mbrsc-hitl"
+    for sub in ("tile8/images", "tile8/masks"):
+        (copy / sub).mkdir(parents=True)
+        for f in (source / sub).iterdir():
+            (copy / sub / f.name).symlink_to(f)
+    (copy / "pretrain").symlink_to(source / "pretrain")
+    part = copy / "tile8/images/image_part_005.jpg"
+    data = part.read_bytes()
+    part.unlink()
+    part.write_bytes(data[: len(data) // 3])
+    shutil.copy(source / "SOURCE.txt", copy / "SOURCE.txt")
+    monkeypatch.setenv("IPPAL_REALDATA", str(tmp_path))
+    cfg = from_config(DatasetConfig, compose_params(["dataset=dubai"]).dataset, "dataset")
+    with pytest.raises(DataError, match=r"tile8/images/image_part_005.jpg: truncated or damaged JPEG file"):
+        build_worlds(cfg, tmp_path)
