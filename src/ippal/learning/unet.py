@@ -1,10 +1,11 @@
-"""A small U-Net with channel dropout for MC-dropout inference (a second architecture).
+"""A small U-Net with channel dropout for MC-dropout inference (the CPU default network, ``model=unet``).
 
-Dropout2d follows the double convolutions of the two deepest encoder levels, the bottleneck and the
-two deepest decoder levels; the full-resolution skip path stays deterministic. Measured on held-out
-images of the training domain (docs/learning.md), this placement with p = 0.5 ranks misclassified
-pixels above correct ones best (BALD AUROC 0.77) and trains as well as less dropout; dropout on every
-level adds noise that is not epistemic (AUROC 0.57 at p = 0.3).
+Dropout2d follows the double convolutions of the deepest encoder level (1/4 resolution), the
+bottleneck (1/8) and the two deepest decoder levels (1/4 and 1/2); the encoder levels at full and half
+resolution, whose outputs feed those skip connections, and the last decoder level stay deterministic.
+The rate is ``model.dropout`` (conf/model/unet.yaml). Why this placement, and how well BALD from it
+ranks misclassified pixels in the training and the target domain, is measured in docs/learning.md
+(``benchmarks/model_choice.py``, part 2); the figures live there only, so that they cannot go stale here.
 """
 
 from __future__ import annotations
