@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -21,9 +22,29 @@ def test_bald_is_zero_when_samples_agree_and_positive_when_they_disagree():
     assert bald_from_prediction(prediction(disagree)).item() == pytest.approx(math.log(2), abs=1e-5)
 
 
-def test_bald_is_non_negative_on_random_samples():
+def _entropy(p):
+    return -sum(x * math.log(x) for x in p if x > 0)
+
+
+def test_bald_of_two_samples_is_the_jensen_gap():
+    """T = 2: BALD = H((p + q) / 2) - (H(p) + H(q)) / 2, computed by hand in double precision."""
+    p, q = [0.7, 0.2, 0.1], [0.1, 0.3, 0.6]
+    samples = torch.tensor([p, q], dtype=torch.float64).view(2, 1, 3, 1, 1)
+    expected = _entropy([(a + b) / 2 for a, b in zip(p, q, strict=True)]) - (_entropy(p) + _entropy(q)) / 2
+    assert expected > 0.1
+    assert BALD().score(prediction(samples)).item() == pytest.approx(expected, abs=1e-6)
+    same = torch.tensor([p, p], dtype=torch.float64).view(2, 1, 3, 1, 1)
+    assert BALD().score(prediction(same)).item() == pytest.approx(0.0, abs=1e-7)
+
+
+def test_bald_matches_the_definition_on_random_samples():
+    """Per pixel, H[mean_t p_t] - mean_t H[p_t] from NumPy over 8 random samples of 6 classes."""
     samples = torch.distributions.Dirichlet(torch.ones(6)).sample((8, 2, 5, 5)).permute(0, 1, 4, 2, 3)
-    assert (BALD().score(prediction(samples)) >= 0).all()
+    s = samples.double().numpy()
+    mean = s.mean(0)
+    expected = -(mean * np.log(mean)).sum(1) - (-(s * np.log(s)).sum(2)).mean(0)
+    np.testing.assert_allclose(BALD().score(prediction(samples)).numpy(), expected, atol=1e-5)
+    assert expected.min() > 0.01, "random samples disagree everywhere"
 
 
 def test_bald_refuses_a_deterministic_prediction():

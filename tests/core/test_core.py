@@ -56,7 +56,10 @@ def test_read_json_errors_name_the_file(tmp_path):
 
 
 def test_derive_seed_is_stable_and_distinct():
-    assert derive_seed(0, "mission", 1) == derive_seed(0, "mission", 1)
+    # Pinned values: the seeds must not change between processes, Python versions or releases (a
+    # change would silently change every experiment), which comparing two calls in one process cannot see.
+    assert derive_seed(0, "mission", 1) == 8302627454889214985
+    assert derive_seed(123, "x") == 3782092860120667435
     assert derive_seed(0, "mission", 1) != derive_seed(0, "mission", 2)
     assert derive_seed(0, "mission", 1) != derive_seed(1, "mission", 1)
     assert 0 <= derive_seed(123, "x") < 2**63

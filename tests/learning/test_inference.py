@@ -4,7 +4,7 @@ import torch
 
 from ippal.config.schema import from_config
 from ippal.core.errors import ConfigError
-from ippal.learning.inference import InferenceConfig, entropy, mc_dropout_mode, predict
+from ippal.learning.inference import InferenceConfig, _accumulate, entropy, mc_dropout_mode, predict
 from ippal.learning.unet import UNet
 
 
@@ -28,24 +28,51 @@ def test_mc_dropout_statistics_are_consistent(net):
     assert not net.training and all(not m.training for m in net.modules())
 
 
-def test_chunking_does_not_change_the_result(net):
+def test_mc_dropout_equals_the_mean_over_explicit_passes(net):
+    """T passes computed one by one (their own masks) give the same mean and mean entropy."""
+    x = images(3)
+    torch.manual_seed(7)
+    pred = predict([net], x, InferenceConfig("mc_dropout", samples=5, chunk_size=1000))
+    # With one batch of 3 images x 5 copies, image i's copy t is row 5 i + t of a single forward.
+    torch.manual_seed(7)
+    with torch.no_grad(), mc_dropout_mode(net):
+        t = torch.from_numpy(x).permute(0, 3, 1, 2).float() / 255
+        rows = torch.softmax(net(t.repeat_interleave(5, 0)), 1)
+    per_sample = [[rows[5 * i + k] for k in range(5)] for i in range(3)]
+    mean = torch.stack([sum(ps) / 5 for ps in per_sample])
+    mean_entropy = torch.stack([sum(-(p * torch.log(p)).sum(0) for p in ps) / 5 for ps in per_sample])
+    torch.testing.assert_close(pred.probs, mean)
+    torch.testing.assert_close(pred.mean_entropy, mean_entropy, atol=1e-5, rtol=1e-5)
+    assert not torch.equal(rows[0], rows[1]), "the copies of an image differ (dropout samples)"
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 1000])
+def test_chunking_does_not_change_the_accumulated_statistics(net, chunk):
+    """With a deterministic forward every chunking (split repeats, partial batches) must give exactly
+    the single pass: each image's probabilities, and mean entropy = entropy of the mean."""
+    x = torch.from_numpy(images(5)).permute(0, 3, 1, 2).float() / 255
+    with torch.no_grad():
+        single = torch.softmax(net.eval()(x), 1)
+    probs, mean_entropy = _accumulate(net.eval(), x, 4, chunk)
+    torch.testing.assert_close(probs, single, atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(mean_entropy, entropy(single), atol=1e-5, rtol=1e-5)
+
+
+def test_mc_dropout_chunking_keeps_the_expectation(net):
     x = images(5)
     torch.manual_seed(1)
-    a = predict([net], x, InferenceConfig("mc_dropout", samples=4, chunk_size=1000))
-    torch.manual_seed(1)
-    b = predict([net], x, InferenceConfig("mc_dropout", samples=4, chunk_size=1000))
-    torch.testing.assert_close(a.probs, b.probs)
-    c = predict([net], x, InferenceConfig("mc_dropout", samples=4, chunk_size=3))
-    assert c.probs.shape == a.probs.shape
+    a = predict([net], x, InferenceConfig("mc_dropout", samples=8, chunk_size=1000))
+    c = predict([net], x, InferenceConfig("mc_dropout", samples=8, chunk_size=3))
     # Different masks, same expectation: the MC means agree to within sampling noise.
-    assert (a.probs - c.probs).abs().mean() < 0.05
+    assert 0 < (a.probs - c.probs).abs().mean() < 0.02
 
 
 def test_deterministic_pass_has_no_epistemic_part(net):
     pred = predict([net], images(), InferenceConfig("deterministic"))
     torch.testing.assert_close(pred.mean_entropy, entropy(pred.probs))
-    again = predict([net], images(), InferenceConfig("deterministic"))
-    torch.testing.assert_close(pred.probs, again.probs)
+    with torch.no_grad():
+        direct = torch.softmax(net(torch.from_numpy(images()).permute(0, 3, 1, 2).float() / 255), 1)
+    torch.testing.assert_close(pred.probs, direct)
 
 
 def test_ensemble_mean_of_members():
