@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import signal
@@ -13,10 +12,12 @@ from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
+from omegaconf import OmegaConf
 
 from ippal.config.compose import to_yaml
 from ippal.pipeline.chain import run_chain
 from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
+from tests.integration.chain_checks import assert_chain_consistent
 
 TINY_CHAIN = [*TINY_DATASET, *TINY_TRAINING, "num_missions=2", "mission.budget_s=120", "tracking.experiment=it"]
 
@@ -68,8 +69,8 @@ def project(project_root, tmp_path_factory):
 
 
 def test_repro_produces_metrics_and_plots(project):
-    summary = json.loads((project / "metrics/summary.json").read_text())
-    assert summary["labelled_images"] > 0 and 0 <= summary["final"]["miou"] <= 1
+    # The labelled sets, the curve's rows and every model's metrics agree with a recomputation.
+    assert_chain_consistent(project, OmegaConf.load(project / "params.yaml"))
     shown = dvc(["metrics", "show", "--json"], project)
     assert shown.returncode == 0 and "miou" in shown.stdout
     plots = dvc(["plots", "show", "-o", str(project / "plots_html")], project)

@@ -29,9 +29,18 @@ def test_queued_grid_of_two_experiments(project_root, tmp_path, monkeypatch):
     shown = json.loads(dvc(["exp", "show", "--json"], project).stdout)
     experiments = [e for rev in shown for e in (rev.get("experiments") or [])]
     assert len(experiments) == 2
+    summaries = []
     for exp in experiments:
         data = exp["revs"][0]["data"]
         assert data["params"]["params.yaml"]["data"]["num_missions"] == 2
-        assert 0 <= data["metrics"]["metrics/summary.json"]["data"]["final"]["miou"] <= 1
+        summaries.append(data["metrics"]["metrics/summary.json"]["data"])
     planners = {e["revs"][0]["data"]["params"]["params.yaml"]["data"]["planner"]["name"] for e in experiments}
     assert planners == {"coverage", "global_random"}
+    # Both share the dataset and the pre-trained model (same seeds): identical model-0 figures; the
+    # planners fly different paths, so each experiment's results are its own, not a copy of the other's.
+    assert summaries[0]["pretrained"] == summaries[1]["pretrained"]
+    assert all(s["labelled_images"] >= 2 for s in summaries)
+    assert (summaries[0]["labelled_images"], summaries[0]["final"]) != (
+        summaries[1]["labelled_images"],
+        summaries[1]["final"],
+    )

@@ -10,6 +10,7 @@ from ippal.core.imageset import ImageSet
 from ippal.learning.models import load_checkpoint
 from ippal.pipeline.chain import run_chain
 from tests.conftest import compose_params
+from tests.integration.chain_checks import assert_chain_consistent
 
 VARIANTS = {
     "ensemble+mcts": ["acquisition=bald_ensemble", "model.ensemble_size=2", "planner=mcts", "planner.simulations=50"],
@@ -23,15 +24,11 @@ VARIANTS = {
 def test_variant_runs_end_to_end(name, tmp_path):
     params = compose_params(["experiment=tiny", "tracking.enabled=false", *VARIANTS[name]])
     run_chain(params, tmp_path, log=lambda _: None)
-    summary = json.loads((tmp_path / "metrics/summary.json").read_text())
-    assert 0 <= summary["final"]["miou"] <= 1
+    # Labelled sets = the missions' images with their ground truth, curve rows = cumulative counts,
+    # every row's metrics recomputed from its checkpoint.
+    assert_chain_consistent(tmp_path, params)
     metrics = json.loads((tmp_path / "data/missions/mission_01/metrics.json").read_text())
     assert metrics["images"] >= 2
-    labelled = ImageSet.load(tmp_path / "data/labelled/labelled_01", require_labels=True)
-    assert (
-        len(labelled)
-        == metrics["images"] + json.loads((tmp_path / "data/missions/mission_00/metrics.json").read_text())["images"]
-    )
     if "ensemble" in name:
         assert len(load_checkpoint(tmp_path / "data/models/model_02/model.pt").members) == 2
     if "novelty" in name:
