@@ -6,10 +6,25 @@ stages:
     cmd: python stages/tile_dataset.py
     deps:
       - stages/tile_dataset.py
-      - src/ippal/pipeline/tile_dataset.py
-      - src/ippal/world
-      - src/ippal/uav
+      - src/ippal/__init__.py
+      - src/ippal/config/__init__.py
+      - src/ippal/config/iterations.py
+      - src/ippal/config/params.py
+      - src/ippal/config/resolvers.py
+      - src/ippal/config/schema.py
       - src/ippal/core
+      - src/ippal/pipeline/__init__.py
+      - src/ippal/pipeline/cli.py
+      - src/ippal/pipeline/guard.py
+      - src/ippal/pipeline/layout.py
+      - src/ippal/pipeline/tile_dataset.py
+      - src/ippal/report/__init__.py
+      - src/ippal/report/pictures.py
+      - src/ippal/uav/__init__.py
+      - src/ippal/uav/camera.py
+      - src/ippal/uav/sampling.py
+      - src/ippal/uav/survey.py
+      - src/ippal/world
     params:
       - dataset
       - uav.camera
@@ -24,9 +39,23 @@ stages:
     cmd: python stages/pretrain.py
     deps:
       - stages/pretrain.py
-      - src/ippal/pipeline/pretrain.py
-      - src/ippal/pipeline/common.py
+      - src/ippal/__init__.py
+      - src/ippal/config
+      - src/ippal/core/__init__.py
+      - src/ippal/core/atomic.py
+      - src/ippal/core/errors.py
+      - src/ippal/core/imageset.py
+      - src/ippal/core/jsonio.py
       - src/ippal/learning
+      - src/ippal/pipeline/__init__.py
+      - src/ippal/pipeline/cli.py
+      - src/ippal/pipeline/common.py
+      - src/ippal/pipeline/guard.py
+      - src/ippal/pipeline/layout.py
+      - src/ippal/pipeline/pretrain.py
+      - src/ippal/tracking
+      - src/ippal/world/__init__.py
+      - src/ippal/world/classes.py
       - data/sets/pretrain
       - data/sets/pretrain_val
       - data/sets/val
@@ -42,12 +71,33 @@ stages:
       cmd: python stages/mission.py --iteration ${item.i}
       deps:
         - stages/mission.py
-        - src/ippal/pipeline/mission.py
-        - src/ippal/mission
-        - src/ippal/planning
-        - src/ippal/mapping
+        - src/ippal/__init__.py
         - src/ippal/acquisition
-        - src/ippal/learning/inference.py
+        - src/ippal/config
+        - src/ippal/core
+        - src/ippal/learning
+        - src/ippal/mapping/__init__.py
+        - src/ippal/mapping/grid.py
+        - src/ippal/mapping/terrain.py
+        - src/ippal/mission
+        - src/ippal/pipeline/__init__.py
+        - src/ippal/pipeline/cli.py
+        - src/ippal/pipeline/common.py
+        - src/ippal/pipeline/guard.py
+        - src/ippal/pipeline/layout.py
+        - src/ippal/pipeline/mission.py
+        - src/ippal/planning
+        - src/ippal/report/__init__.py
+        - src/ippal/report/maps.py
+        - src/ippal/report/pictures.py
+        - src/ippal/tracking
+        - src/ippal/uav/__init__.py
+        - src/ippal/uav/camera.py
+        - src/ippal/uav/flight.py
+        - src/ippal/world/__init__.py
+        - src/ippal/world/classes.py
+        - src/ippal/world/resample.py
+        - src/ippal/world/world.py
         - data/world
         - data/sets/pretrain
         - data/models/${item.model_in}
@@ -72,8 +122,33 @@ stages:
       cmd: python stages/label.py --iteration ${item.i}
       deps:
         - stages/label.py
-        - src/ippal/pipeline/label.py
+        - src/ippal/__init__.py
+        - src/ippal/config/__init__.py
+        - src/ippal/config/iterations.py
+        - src/ippal/config/params.py
+        - src/ippal/config/resolvers.py
+        - src/ippal/config/schema.py
+        - src/ippal/core/__init__.py
+        - src/ippal/core/atomic.py
+        - src/ippal/core/errors.py
+        - src/ippal/core/imageset.py
+        - src/ippal/core/jsonio.py
+        - src/ippal/core/rect.py
         - src/ippal/labelling
+        - src/ippal/pipeline/__init__.py
+        - src/ippal/pipeline/cli.py
+        - src/ippal/pipeline/guard.py
+        - src/ippal/pipeline/label.py
+        - src/ippal/pipeline/layout.py
+        - src/ippal/tracking
+        - src/ippal/uav/__init__.py
+        - src/ippal/uav/camera.py
+        - src/ippal/world/__init__.py
+        - src/ippal/world/classes.py
+        - src/ippal/world/encoding.py
+        - src/ippal/world/imageio.py
+        - src/ippal/world/resample.py
+        - src/ippal/world/world.py
         - data/world
         - data/missions/${item.mission}
         - data/labelled/${item.labelled_before}
@@ -89,8 +164,22 @@ stages:
       cmd: python stages/retrain.py --iteration ${item.i}
       deps:
         - stages/retrain.py
-        - src/ippal/pipeline/retrain.py
+        - src/ippal/__init__.py
+        - src/ippal/config
+        - src/ippal/core/__init__.py
+        - src/ippal/core/atomic.py
+        - src/ippal/core/errors.py
+        - src/ippal/core/imageset.py
+        - src/ippal/core/jsonio.py
+        - src/ippal/core/seeding.py
         - src/ippal/learning
+        - src/ippal/pipeline/__init__.py
+        - src/ippal/pipeline/cli.py
+        - src/ippal/pipeline/common.py
+        - src/ippal/pipeline/guard.py
+        - src/ippal/pipeline/layout.py
+        - src/ippal/pipeline/retrain.py
+        - src/ippal/tracking
         - data/models/model_00
         - data/labelled/${item.labelled_after}
         - data/sets/val
@@ -105,12 +194,30 @@ stages:
     cmd: python stages/evaluate.py
     deps:
       - stages/evaluate.py
+      - src/ippal/__init__.py
+      - src/ippal/config
+      - src/ippal/core/__init__.py
+      - src/ippal/core/atomic.py
+      - src/ippal/core/errors.py
+      - src/ippal/core/imageset.py
+      - src/ippal/core/jsonio.py
+      - src/ippal/core/seeding.py
+      - src/ippal/learning
+      - src/ippal/pipeline/__init__.py
+      - src/ippal/pipeline/cli.py
+      - src/ippal/pipeline/common.py
       - src/ippal/pipeline/evaluate.py
+      - src/ippal/pipeline/guard.py
+      - src/ippal/pipeline/layout.py
+      - src/ippal/report/__init__.py
       - src/ippal/report/curves.py
+      - src/ippal/tracking
       - data/models
       - data/sets/test
     params:
+      - seed
       - num_missions
+      - model
       - inference
       - evaluation
     metrics:
