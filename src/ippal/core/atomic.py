@@ -10,7 +10,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 
@@ -68,15 +68,37 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def clean_stale_temporaries(parent: str | os.PathLike[str]) -> None:
-    """Remove temporaries that a killed stage left next to its outputs (``.<name>.tmp-*``)."""
+TEMPORARY_MARKERS = (".tmp-", ".old-")
+"""Infixes of the temporaries written here: ``.<name>.tmp-<random>`` and ``.<name>.old-<pid>``.
+
+``.dvcignore`` lists the same patterns, so that a leftover never enters a DVC hash."""
+
+
+def is_temporary(name: str, target_name: str | None = None) -> bool:
+    """Whether ``name`` is a temporary of this module (of the output ``target_name``, if given)."""
+    if target_name is not None:
+        return any(name.startswith(f".{target_name}{marker}") for marker in TEMPORARY_MARKERS)
+    return name.startswith(".") and any(marker in name for marker in TEMPORARY_MARKERS)
+
+
+def clean_stale_temporaries(parent: str | os.PathLike[str], names: Iterable[str] | None = None) -> list[Path]:
+    """Remove temporaries that a killed stage left in ``parent``; returns what was removed.
+
+    With ``names``, only the temporaries of those outputs (``.<name>.tmp-*``, ``.<name>.old-*``) go,
+    so that a stage never touches the temporaries of another stage writing next to it.
+    """
     parent = Path(parent)
     if not parent.is_dir():
-        return
-    for entry in parent.iterdir():
-        if entry.name.startswith(".") and (".tmp-" in entry.name or ".old-" in entry.name):
-            if entry.is_dir():
-                shutil.rmtree(entry, ignore_errors=True)
-            else:
-                with contextlib.suppress(FileNotFoundError):
-                    entry.unlink()
+        return []
+    wanted: list[str | None] = [None] if names is None else list(names)
+    removed = []
+    for entry in sorted(parent.iterdir()):
+        if not any(is_temporary(entry.name, name) for name in wanted):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry, ignore_errors=True)
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                entry.unlink()
+        removed.append(entry)
+    return removed

@@ -12,6 +12,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from ippal.core.errors import IppalError
+from ippal.pipeline.guard import ParamsSnapshot, clean_stage_temporaries
 
 Step = Callable[..., object]
 
@@ -26,7 +27,9 @@ def quiet_third_party() -> None:
 def run_stage(step: Step, description: str, with_iteration: bool = False) -> None:
     """Parse ``--params`` (and ``--iteration``), run ``step(params, root[, iteration])``.
 
-    A :class:`~ippal.core.errors.IppalError` ends the process with its message and exit code 2.
+    A :class:`~ippal.core.errors.IppalError` ends the process with its message and exit code 2. Before
+    the step, temporaries an interrupted run left next to the stage's outputs are removed; after it,
+    the stage fails if ``--params`` changed while it ran (:mod:`ippal.pipeline.guard`).
     """
     quiet_third_party()
     parser = argparse.ArgumentParser(description=description)
@@ -38,13 +41,17 @@ def run_stage(step: Step, description: str, with_iteration: bool = False) -> Non
     from ippal.config.params import load_params
 
     started = time.perf_counter()
+    iteration = args.iteration if with_iteration else None
     try:
+        snapshot = ParamsSnapshot.take(args.params)
         params: DictConfig = load_params(args.params)
         root = Path(args.root).resolve()
+        clean_stage_temporaries(root, description, iteration)
         if with_iteration:
             step(params, root, args.iteration)
         else:
             step(params, root)
+        snapshot.check(description if iteration is None else f"{description}@{iteration}")
     except IppalError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
