@@ -21,9 +21,12 @@ from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
 TINY_CHAIN = [*TINY_DATASET, *TINY_TRAINING, "num_missions=2", "mission.budget_s=120", "tracking.experiment=it"]
 
 
-def env() -> dict[str, str]:
+def env(project: Path | None = None) -> dict[str, str]:
+    """The environment for git/dvc in a scratch ``project``: its stages import the project's own src/."""
     e = dict(os.environ)
     e["PATH"] = str(Path(sys.executable).parent) + os.pathsep + e.get("PATH", "")
+    if project is not None:  # not the checkout the tests run from (PYTHONPATH) or the venv's install
+        e["PYTHONPATH"] = str(Path(project).resolve() / "src")
     e.update(MLFLOW_DISABLE_TELEMETRY="true", DO_NOT_TRACK="true", DVC_NO_ANALYTICS="1")
     e.pop("IPPAL_ROOT", None)
     return e
@@ -55,7 +58,7 @@ def make_project(project_root: Path, target: Path, overrides: list[str]) -> Path
 
 def dvc(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [str(Path(sys.executable).parent / "dvc"), *args], cwd=cwd, env=env(), text=True, capture_output=True, **kw
+        [str(Path(sys.executable).parent / "dvc"), *args], cwd=cwd, env=env(cwd), text=True, capture_output=True, **kw
     )
 
 
@@ -118,7 +121,7 @@ def test_killed_repro_resumes_to_the_same_result(project_root, project, tmp_path
     proc = subprocess.Popen(
         [str(Path(sys.executable).parent / "dvc"), "repro"],
         cwd=target,
-        env=env(),
+        env=env(target),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
