@@ -30,7 +30,8 @@ SLOWER = (
 
 @pytest.fixture(scope="module")
 def clone(project_root, tmp_path_factory) -> Path:
-    target = make_project(project_root, tmp_path_factory.mktemp("stale"), TINY_CHAIN)
+    # MLflow plays no part in what DVC records; without it each stage starts faster
+    target = make_project(project_root, tmp_path_factory.mktemp("stale"), [*TINY_CHAIN, "tracking.enabled=false"])
     result = dvc(["repro"], target)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert changed_stages(target) == {}
