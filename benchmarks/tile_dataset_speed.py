@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ippal.config.compose import compose, find_project_root
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.pipeline import tile_dataset
 from ippal.world.config import DatasetConfig
 from ippal.world.sources import build_synthetic
@@ -30,7 +30,7 @@ def main() -> None:
     args = parser.parse_args()
     root = find_project_root()
     params = compose(args.overrides, root / "conf")
-    dataset = from_config(DatasetConfig, params.dataset, "dataset")
+    dataset = build(DatasetConfig, params.dataset, "dataset")
     rows = []
     for label, source in (
         ("flight world", dataset.world.synthetic),

@@ -1,15 +1,10 @@
 # Primary config of the sweep runner (python -m ippal.sweep -m ...): the experiment config plus the
-# Hydra settings DVC must not see (${hydra:...} cannot be composed by `dvc exp run`).
+# `sweep` section (ippal.schema.SweepSection holds its defaults) and the Hydra settings DVC must not
+# see (${hydra:...} cannot be composed by `dvc exp run`).
 defaults:
+  - ippal_sweep_schema
   - config
   - _self_
-
-sweep:
-  name: study
-  shared_dir: sweeps/shared     # tile_dataset / pretrain outputs shared by jobs (keyed by their config)
-  tracking: sqlite              # sqlite: one database, created before the jobs fan out; server: a local
-                                #   mlflow server on 127.0.0.1 that all jobs write through
-  port: 5077
 
 tracking:
   experiment: ${sweep.name}     # one MLflow experiment per study

@@ -1,8 +1,10 @@
 # @package _global_
 # BALD from a deep ensemble of independently initialised networks (each trained from its own
 # pre-trained member); costs ensemble_size x the training time.
+defaults:
+  - /target/ippal.acquisition.uncertainty.BALD@acquisition
+  - _self_
 acquisition:
-  _target_: ippal.acquisition.uncertainty.BALD
   name: bald_ensemble
   unobserved_prior: 0.1
 inference:

@@ -1,8 +1,10 @@
 # @package _global_
-# Predictive entropy of a single deterministic pass (no Bayesian inference).
+# Predictive entropy of a single deterministic pass (no Bayesian inference); the unobserved prior is
+# log K (the entropy of a uniform prediction) unless acquisition.unobserved_prior sets it.
+defaults:
+  - /target/ippal.acquisition.uncertainty.PredictiveEntropy@acquisition
+  - _self_
 acquisition:
-  _target_: ippal.acquisition.uncertainty.PredictiveEntropy
   name: entropy
-  unobserved_prior: null    # null: log K, the entropy of a uniform prediction
 inference:
   method: deterministic

@@ -1,5 +1,6 @@
-# Frontier planner: greedy gain S / (T + 1) over candidates along the frontier of explored space.
-_target_: ippal.planning.frontier.FrontierPlanner
+# Frontier planner: greedy gain S / (T + 1) over candidates along the frontier of explored space;
+# parameters: ippal.planning.frontier.FrontierPlanner.
+defaults:
+  - /target/ippal.planning.frontier.FrontierPlanner@_here_
+  - _self_
 name: frontier
-spacing_fp: 0.25             # candidate spacing along the frontier (the paper's 100 cells of 0.15 m)
-blocks_per_footprint: 16     # resolution of the footprint sums (blocks per footprint side)

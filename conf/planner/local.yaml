@@ -1,6 +1,6 @@
 # Local image-based planner (Blum et al. 2019): step toward the image edge with the most acquisition
-# value per training count. The paper's Potsdam step 50 m with a 60 m footprint.
-_target_: ippal.planning.local.LocalPlanner
+# value per training count; parameters: ippal.planning.local.LocalPlanner.
+defaults:
+  - /target/ippal.planning.local.LocalPlanner@_here_
+  - _self_
 name: local
-step_fp: 0.83
-edge_fp: 0.1         # edge strip width, as a fraction of the footprint

@@ -1,4 +1,6 @@
-# Local random walk (baseline): one footprint-edge direction at random per step.
-_target_: ippal.planning.random_walk.LocalRandomWalk
+# Local random walk (baseline): one footprint-edge direction at random per step;
+# parameters: ippal.planning.random_walk.LocalRandomWalk.
+defaults:
+  - /target/ippal.planning.random_walk.LocalRandomWalk@_here_
+  - _self_
 name: local_random
-step_fp: 0.83                # the paper's 50 m on Potsdam (60 m footprint)

@@ -116,10 +116,10 @@ class SweepCallback(Callback):
 
     def _prepare_tracking(self, config: DictConfig) -> None:
         params = experiment_params(config)
-        from ippal.config.schema import from_config
+        from ippal.config.params import typed_section
         from ippal.tracking.config import TrackingConfig
 
-        tracking = from_config(TrackingConfig, params.tracking, "tracking")
+        tracking = typed_section(params, "tracking", TrackingConfig)
         if not tracking.enabled:
             return
         root = _original_cwd()

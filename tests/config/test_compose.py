@@ -6,7 +6,7 @@ from omegaconf import OmegaConf
 
 from ippal.config.compose import compose
 from ippal.config.iterations import iteration_items
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.core.errors import ConfigError
 from ippal.world.config import DatasetConfig
 from tests.conftest import compose_params
@@ -34,5 +34,5 @@ def test_bad_override_is_reported():
 @pytest.mark.parametrize("name", ["synthetic", "dubai", "potsdam", "rit18"])
 def test_every_dataset_config_validates(name):
     cfg = compose_params([f"dataset={name}"])
-    dataset = from_config(DatasetConfig, cfg.dataset, "dataset")
+    dataset = build(DatasetConfig, cfg.dataset, "dataset")
     assert dataset.name == name

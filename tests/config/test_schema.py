@@ -3,7 +3,8 @@ from typing import Literal
 
 import pytest
 
-from ippal.config.schema import check, from_config
+from ippal.config.schema import check
+from ippal.config.structured import build
 from ippal.core.errors import ConfigError
 from ippal.uav.camera import CameraConfig
 
@@ -27,14 +28,14 @@ class Outer:
 
 
 def test_builds_nested_sections():
-    cfg = from_config(Outer, {"name": "x", "size": [3, 4], "inner": {"k": 7}, "rate": 2}, "top")
+    cfg = build(Outer, {"name": "x", "size": [3, 4], "inner": {"k": 7}, "rate": 2}, "top")
     assert cfg == Outer("x", (3, 4), "a", 2.0, Inner(7))
 
 
 @pytest.mark.parametrize(
     ("data", "message"),
     [
-        ({}, "'top.name' = None: expected a string \\(key missing\\)"),
+        ({}, "'top.name' = None: expected a value \\(the key is missing\\)"),
         ({"name": "x", "size": [1]}, "'top.size' = \\[1\\]: expected 2 values"),
         ({"name": "x", "mode": "c"}, "'top.mode' = 'c': expected one of \\['a', 'b'\\]"),
         ({"name": "x", "rate": "fast"}, "'top.rate' = 'fast': expected a number"),
@@ -45,11 +46,11 @@ def test_builds_nested_sections():
 )
 def test_errors_name_key_value_and_expectation(data, message):
     with pytest.raises(ConfigError, match=message):
-        from_config(Outer, data, "top")
+        build(Outer, data, "top")
 
 
 def test_camera_config_ranges():
     with pytest.raises(ConfigError, match="uav.camera.resolution_px.*multiple of 8"):
-        from_config(CameraConfig, {"resolution_px": [60, 64]}, "uav.camera")
+        build(CameraConfig, {"resolution_px": [60, 64]}, "uav.camera")
     with pytest.raises(ConfigError, match="uav.camera.out_of_bounds.*'clip', 'reject'"):
-        from_config(CameraConfig, {"out_of_bounds": "wrap"}, "uav.camera")
+        build(CameraConfig, {"out_of_bounds": "wrap"}, "uav.camera")

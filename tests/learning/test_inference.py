@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.core.errors import ConfigError
 from ippal.learning.inference import InferenceConfig, entropy, mc_dropout_mode, predict
 from ippal.learning.unet import UNet
@@ -69,6 +69,6 @@ def test_mc_dropout_mode_restores_state(net):
 
 def test_bayesian_methods_need_two_samples():
     with pytest.raises(ConfigError, match="inference.samples.*T >= 2"):
-        from_config(InferenceConfig, {"method": "mc_dropout", "samples": 1}, "inference")
+        build(InferenceConfig, {"method": "mc_dropout", "samples": 1}, "inference")
     with pytest.raises(ValueError, match="at least 2 members"):
         predict([UNet(2, base=8)], images(1), InferenceConfig("ensemble"))

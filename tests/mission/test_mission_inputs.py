@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.config.targets import instantiate
 from ippal.core.errors import ConfigError, IppalError
 from ippal.mission.config import MissionConfig
@@ -23,9 +23,9 @@ def world(w=200, h=100):
 
 def test_budget_too_small_for_one_image():
     with pytest.raises(ConfigError, match="mission.budget_s.*at least the time to take one image"):
-        from_config(MissionConfig, {"budget_s": 1.0, "capture_time_s": 2.0}, "mission")
+        build(MissionConfig, {"budget_s": 1.0, "capture_time_s": 2.0}, "mission")
     with pytest.raises(ConfigError, match="mission.budget_s' = 0.0: expected a positive"):
-        from_config(MissionConfig, {"budget_s": 0}, "mission")
+        build(MissionConfig, {"budget_s": 0}, "mission")
 
 
 def test_start_poses():
@@ -36,7 +36,7 @@ def test_start_poses():
     with pytest.raises(IppalError, match=r"'mission.start' = \[500.0, 10.0\]: the start pose lies outside"):
         start_pose(MissionConfig(start=(500.0, 10.0)), cam, world())
     with pytest.raises(ConfigError, match="mission.start.*one of"):
-        from_config(MissionConfig, {"start": "middle"}, "mission")
+        build(MissionConfig, {"start": "middle"}, "mission")
 
 
 def test_unknown_planner_lists_the_valid_ones():

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.world.classes import IGNORE_INDEX, POTSDAM_CLASSES, POTSDAM_COLOURS
 from ippal.world.config import DatasetConfig
 from ippal.world.encoding import ColourEncoding, IndexEncoding
@@ -14,7 +14,7 @@ from tests.conftest import compose_params
 
 def test_dubai_world_and_pretraining_set(realdata_dir, monkeypatch):
     monkeypatch.setenv("IPPAL_REALDATA", str(realdata_dir))
-    cfg = from_config(DatasetConfig, compose_params(["dataset=dubai"]).dataset, "dataset")
+    cfg = build(DatasetConfig, compose_params(["dataset=dubai"]).dataset, "dataset")
     flight, holdout, pretrain = build_worlds(cfg, realdata_dir)
     full_w = round(6447 * 0.5)
     assert flight.size_px[0] + holdout.size_px[0] == full_w

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from ippal.config.schema import from_config
+from ippal.config.structured import build
 from ippal.core.errors import DataError
 from ippal.world.classes import IGNORE_INDEX
 from ippal.world.config import DatasetConfig
@@ -25,7 +25,7 @@ def write_part(folder, name, labels, colours=COLOURS):
 def dataset(tmp_path, **world):
     raster = {"image": "parts/*[0-9].png", "labels": "parts/*_mask.png", "gsd_m": 0.5, "grid": [2, 2]}
     raster.update(world)
-    return from_config(
+    return build(
         DatasetConfig,
         {
             "name": "t",

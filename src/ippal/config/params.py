@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TypeVar
 
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.resolvers import register_resolvers
 from ippal.core.errors import ConfigError, DataError
+
+T = TypeVar("T")
 
 
 def load_params(path: str | Path = "params.yaml") -> DictConfig:
@@ -31,3 +34,21 @@ def section(cfg: DictConfig, key: str):
     if node is None:
         raise ConfigError(key, None, "a value (the key is missing from params.yaml; compose it again)")
     return node
+
+
+def typed_section(params: DictConfig, key: str, cls: type[T], required: bool = True) -> T:
+    """The typed section ``cls`` at ``key`` (dotted) of ``params``, validated with full-key errors.
+
+    This is how a stage reads its configuration: ``typed_section(params, "mission", MissionConfig)``.
+    Defaults of keys absent from ``params`` come from ``cls``; unknown keys, wrong types and values out
+    of range raise a :class:`ConfigError` naming e.g. ``mission.budget_s``. With ``required=False`` a
+    missing section means all defaults.
+    """
+    from ippal.config.structured import build
+
+    node = OmegaConf.select(params, key, default=None)
+    if node is None:
+        if required:
+            raise ConfigError(key, None, "a section (the key is missing from params.yaml; compose it again)")
+        node = {}
+    return build(cls, node, key)

@@ -1,8 +1,9 @@
-"""``_target_`` instantiation for config groups: a new planner, acquisition function or network is a
-module plus a YAML file in ``conf/<group>/``, with no central if/else.
+"""``_target_`` config groups (planner, acquisition, model): import checks and ``hydra.utils.instantiate``.
 
-Errors name the config key, list the keyword arguments the target accepts, and list the choices
-available in ``conf/<group>/`` when the target cannot be imported.
+A new planner, acquisition function or network is a module plus a YAML file in ``conf/<group>/``; its
+constructor's signature is the schema (:func:`ippal.config.structured.signature_schema`). Errors name the
+config key, list the parameters the target accepts, and list the choices available in ``conf/<group>/``
+when the target cannot be imported.
 """
 
 from __future__ import annotations
@@ -73,14 +74,25 @@ def instantiate(
     extra_reserved: tuple[str, ...] = (),
     **runtime: Any,
 ) -> Any:
-    """Build the object described by ``node`` (its ``_target_`` and keyword arguments) plus ``runtime``."""
-    if "_target_" not in node:
+    """Build the object described by ``node`` with ``hydra.utils.instantiate`` (plus ``runtime`` arguments).
+
+    The target is imported and its parameters checked first, so that every problem is a
+    :class:`ConfigError` naming the key (``planner.horizon``), never a Hydra traceback.
+    """
+    from hydra.errors import InstantiationException
+    from hydra.utils import instantiate as hydra_instantiate
+
+    from ippal.config.structured import to_plain
+
+    node = to_plain(node)
+    if not isinstance(node, Mapping) or "_target_" not in node:
         choices = available_choices(group)
         raise ConfigError(f"{key}._target_", None, f"a class path (choose one of conf/{group}/: {', '.join(choices)})")
     target = resolve_target(node["_target_"], key, group, base)
     kwargs = split_kwargs(node, extra_reserved)
     check_kwargs(target, kwargs, key, tuple(runtime))
     try:
-        return target(**kwargs, **runtime)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(key, dict(kwargs), f"valid arguments for {target.__name__} ({exc})") from None
+        return hydra_instantiate({"_target_": node["_target_"], "_convert_": "all", **kwargs}, **runtime)
+    except InstantiationException as exc:
+        cause = exc.__cause__ or exc
+        raise ConfigError(key, dict(kwargs), f"valid arguments for {target.__name__} ({cause})") from None

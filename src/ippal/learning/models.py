@@ -17,7 +17,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from ippal.config.schema import to_plain
+from ippal.config.structured import to_plain
 from ippal.config.targets import check_kwargs, resolve_target, split_kwargs
 from ippal.core.atomic import atomic_write_bytes
 from ippal.core.errors import ConfigError, DataError, IppalError

@@ -36,15 +36,20 @@ class TrainingDiverged(IppalError):
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """A training run (config sections ``pretrain.train`` and ``train``)."""
+    """A training run (config sections ``pretrain.train`` and ``train``).
+
+    The defaults are those of re-training after each mission (``train``); pre-training's differ
+    (see ``ippal.schema.PretrainConfig``).
+    """
 
     batch_size: int = 8
     max_steps: int = 300
+    """Optimiser steps at most (a fixed budget instead of "until convergence")."""
     val_every_steps: int = 50
-    patience: int = 4
+    patience: int = 3
     """Validation checks without a better validation mIoU before training stops early."""
     min_steps: int = 0
-    lr: float = 2e-3
+    lr: float = 3e-3
     lr_schedule: Literal["cosine", "constant"] = "cosine"
     weight_decay: float | None = None
     """None: the paper's (1 - p) / (2 N); a number: that fixed AdamW weight decay."""
@@ -55,8 +60,10 @@ class TrainConfig:
     1 / sqrt(frequency_c) (normalised to a mean pixel weight of 1, capped at 10). The paper uses none;
     with a CPU budget of a few hundred steps, small classes (cars) are otherwise never predicted."""
     accelerator: str = "cpu"
+    """Lightning accelerator: cpu, gpu, auto."""
     devices: int = 1
     precision: str = "32-true"
+    """Lightning precision, e.g. 32-true or 16-mixed (GPU)."""
     val_batch_size: int = 64
 
     def __post_init__(self) -> None:

@@ -8,8 +8,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from ippal.config.params import section
-from ippal.config.schema import from_config
+from ippal.config.params import section, typed_section
 from ippal.core.imageset import ImageSet
 from ippal.learning.inference import InferenceConfig, predict
 from ippal.learning.metrics import SegmentationMetrics
@@ -22,11 +21,11 @@ def network_spec(params: DictConfig) -> NetworkSpec:
 
 
 def inference_config(params: DictConfig) -> InferenceConfig:
-    return from_config(InferenceConfig, section(params, "inference"), "inference")
+    return typed_section(params, "inference", InferenceConfig)
 
 
 def train_config(params: DictConfig, key: str) -> TrainConfig:
-    return from_config(TrainConfig, section(params, key), key)
+    return typed_section(params, key, TrainConfig)
 
 
 def dropout_rate(params: DictConfig) -> float:

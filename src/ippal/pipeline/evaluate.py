@@ -20,8 +20,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from ippal.config.params import section
-from ippal.config.schema import check, from_config
+from ippal.config.params import section, typed_section
+from ippal.config.schema import check
 from ippal.core.atomic import atomic_write_bytes, atomic_write_text
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
@@ -48,7 +48,7 @@ class EvaluationConfig:
 def run(params: DictConfig, root: Path) -> dict:
     set_threads()
     layout = Layout(root)
-    cfg = from_config(EvaluationConfig, OmegaConf.select(params, "evaluation", default={}), "evaluation")
+    cfg = typed_section(params, "evaluation", EvaluationConfig, required=False)
     inference = cfg.inference or inference_config(params)
     num_missions = int(section(params, "num_missions"))
     test = ImageSet.load(layout.set("test"), require_labels=True)

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from ippal.config.iterations import mission_name
-from ippal.config.params import section
-from ippal.config.schema import from_config
+from ippal.config.params import typed_section
 from ippal.core.imageset import ImageSet
 from ippal.labelling import human
 from ippal.labelling.config import LabellingConfig
@@ -25,12 +24,12 @@ from ippal.world.world import World
 
 def run(params: DictConfig, root: Path, iteration: int) -> dict:
     layout = Layout(root)
-    cfg = from_config(LabellingConfig, OmegaConf.select(params, "labelling", default={}), "labelling")
+    cfg = typed_section(params, "labelling", LabellingConfig, required=False)
     collected = ImageSet.load(layout.mission(iteration) / "collected")
     earlier = ImageSet.load(layout.labelled(iteration - 1), require_labels=True)
     world = World.load(layout.world)
     if cfg.mode == "oracle":
-        camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
+        camera = Camera(typed_section(params, "uav.camera", CameraConfig))
         new = oracle_labels(collected, world, camera)
     else:
         folder = (root / cfg.folder / mission_name(iteration)).resolve()

@@ -20,8 +20,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ippal.acquisition.base import Acquisition
-from ippal.config.params import section
-from ippal.config.schema import from_config
+from ippal.config.params import section, typed_section
 from ippal.config.targets import instantiate
 from ippal.core.atomic import atomic_output_dir
 from ippal.core.imageset import ImageSet
@@ -96,11 +95,11 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     layout = Layout(root)
     seed = int(section(params, "seed"))
     world = World.load(layout.world)
-    camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
+    camera = Camera(typed_section(params, "uav.camera", CameraConfig))
     camera.check_fits(world)
-    dynamics = from_config(DynamicsConfig, section(params, "uav.dynamics"), "uav.dynamics")
-    mission_cfg = from_config(MissionConfig, section(params, "mission"), "mission")
-    mapping_cfg = from_config(MappingConfig, section(params, "mapping"), "mapping")
+    dynamics = typed_section(params, "uav.dynamics", DynamicsConfig)
+    mission_cfg = typed_section(params, "mission", MissionConfig)
+    mapping_cfg = typed_section(params, "mapping", MappingConfig)
     checkpoint = load_checkpoint(layout.model(iteration) / "model.pt", network_spec(params), world.classes.names)
     acquisition = build_acquisition(params)
     planner = build_planner(params)

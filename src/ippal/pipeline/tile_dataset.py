@@ -16,8 +16,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from ippal.config.params import section
-from ippal.config.schema import from_config
+from ippal.config.params import typed_section
 from ippal.core.atomic import atomic_output_dir
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
@@ -54,8 +53,8 @@ def pretrain_regions(worlds: list[World], val_fraction: float) -> tuple[list[Reg
 
 def run(params: DictConfig, root: Path) -> dict:
     """Build worlds and sets from ``params.dataset`` and ``params.uav.camera``; returns the manifest."""
-    dataset = from_config(DatasetConfig, section(params, "dataset"), "dataset")
-    camera = Camera(from_config(CameraConfig, section(params, "uav.camera"), "uav.camera"))
+    dataset = typed_section(params, "dataset", DatasetConfig)
+    camera = Camera(typed_section(params, "uav.camera", CameraConfig))
     layout = Layout(root)
 
     flight, holdout, pretrain_worlds = build_worlds(dataset, root)

@@ -212,9 +212,9 @@ def tracked_step(
     params: DictConfig, root: Path, name: str, step_params: Mapping[str, Any] | None = None
 ) -> Iterator[tuple[Tracker | None, RunHandle | None]]:
     """``(tracker, run)`` for a step, or ``(None, None)`` when ``tracking.enabled`` is false."""
-    from ippal.config.schema import from_config
+    from ippal.config.params import typed_section
 
-    cfg = from_config(TrackingConfig, OmegaConf.select(params, "tracking", default={}), "tracking")
+    cfg = typed_section(params, "tracking", TrackingConfig, required=False)
     if not cfg.enabled:
         yield None, None
         return

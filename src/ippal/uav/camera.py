@@ -33,10 +33,14 @@ class PoseOutOfBounds(IppalError):
 class CameraConfig:
     """Camera and altitude (config section ``uav.camera``)."""
 
-    altitude_m: float = 25.0
+    altitude_m: float = 16.0
+    """Metres above ground (footprint 32 m with 90 degrees: 64 px at the world's 0.5 m/px)."""
     fov_deg: tuple[float, float] = (90.0, 90.0)
+    """Full field-of-view angles (horizontal, vertical) in degrees."""
     resolution_px: tuple[int, int] = (64, 64)
+    """Sensor width, height in pixels; multiples of 8."""
     out_of_bounds: Literal["clip", "reject"] = "clip"
+    """clip: shift a pose whose footprint leaves the world inside; reject: error."""
 
     def __post_init__(self) -> None:
         check(self.altitude_m > 0, self, "altitude_m", "a positive altitude in metres")

@@ -133,21 +133,27 @@ class SetsConfig:
         check(self.split_block_m > 0, self, "split_block_m", "a positive block side in metres")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class DatasetConfig:
     """The ``dataset`` section: class set, label encoding, world sources and sets."""
 
     name: str
     classes: list[str]
-    world: WorldSource
-    pretrain: WorldSource
-    sets: SetsConfig
     colours: list[tuple[int, int, int]] | None = None
+    """Colour of each class [r, g, b] for pictures (and colour-coded label masks)."""
     ignore_index: int = IGNORE_INDEX
     root: str = "."
+    """Folder of raster sources (relative to the project root)."""
     encoding: LabelEncodingConfig = field(default_factory=LabelEncodingConfig)
-    holdout: HoldoutSource | None = None
     seed: int = 0
+    """Seed of the worlds and the sets (the experiment's ``seed`` and ``pretrain.seed`` are separate)."""
+    world: WorldSource
+    """The world missions fly over."""
+    holdout: HoldoutSource | None = None
+    """Terrain of the validation and test images."""
+    pretrain: WorldSource
+    """The pre-training domain."""
+    sets: SetsConfig = field(default_factory=SetsConfig)
 
     def __post_init__(self) -> None:
         check(len(self.classes) >= 2, self, "classes", "at least two class names")
