@@ -105,6 +105,7 @@ pretrain:
     max_steps: 1000
     val_every_steps: 100
     patience: 4
+    min_steps: 0
     lr: 0.005
     lr_schedule: cosine
     weight_decay: null
@@ -113,11 +114,13 @@ pretrain:
     accelerator: cpu
     devices: 1
     precision: 32-true
+    val_batch_size: 64
 train:
   batch_size: 8
   max_steps: 300
   val_every_steps: 50
   patience: 3
+  min_steps: 0
   lr: 0.003
   lr_schedule: cosine
   weight_decay: null
@@ -126,6 +129,7 @@ train:
   accelerator: cpu
   devices: 1
   precision: 32-true
+  val_batch_size: 64
 tracking:
   enabled: true
   uri: null
@@ -160,6 +164,13 @@ dataset:
     - 0
     - 0
   ignore_index: 255
+  root: .
+  encoding:
+    kind: colour
+    colours: null
+    ignore_colours: []
+    index_map: {}
+    ignore_values: []
   seed: 0
   world:
     synthetic:
@@ -169,6 +180,7 @@ dataset:
       - 1600
       gsd_m: 0.5
       seed: 0
+    raster: null
   holdout:
     synthetic:
       style: riverton
@@ -177,6 +189,8 @@ dataset:
       - 1600
       gsd_m: 0.5
       seed: 1
+    raster: null
+    strip: null
   pretrain:
     synthetic:
       style: ashford
@@ -185,6 +199,7 @@ dataset:
       - 1600
       gsd_m: 0.5
       seed: 2
+    raster: null
   sets:
     pretrain: 400
     pretrain_val: 64

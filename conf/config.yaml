@@ -6,7 +6,7 @@
 # file only chooses the group options. Override any key on the command line, e.g.
 #   ippal compose planner=frontier mission.budget_s=900 seed=3
 defaults:
-  - ippal_schema          # the typed tree (stored in Hydra's ConfigStore by ippal's Hydra plugin)
+  - schema: experiment    # the typed tree (stored in Hydra's ConfigStore by ippal's Hydra plugin)
   - _self_
   - dataset: synthetic
   - model: unet

@@ -2,8 +2,8 @@
 # `sweep` section (ippal.schema.SweepSection holds its defaults) and the Hydra settings DVC must not
 # see (${hydra:...} cannot be composed by `dvc exp run`).
 defaults:
-  - ippal_sweep_schema
   - config
+  - override schema: sweep     # the experiment's tree plus `sweep`
   - _self_
 
 tracking:

@@ -7,11 +7,8 @@ dataset:
   root: ${oc.env:IPPAL_REALDATA,../shared/realdata}/dubai-mbrsc-hitl
   classes: [building, land, road, vegetation, water]
   colours: [[60, 16, 152], [132, 41, 246], [110, 193, 228], [254, 221, 58], [226, 169, 41]]
-  ignore_index: 255
   encoding:
-    kind: colour
     ignore_colours: [[155, 155, 155], [0, 0, 0]]   # "unlabeled" and stray black pixels
-  seed: 0
   world:
     raster:
       image: tile8/images/image_part_*.jpg
@@ -20,7 +17,7 @@ dataset:
       gsd_m: 0.25
       scale: 0.5
   holdout:
-    strip: {side: right, fraction: 0.25}
+    strip: {}       # the right quarter (StripHoldout's defaults)
   pretrain:
     raster:
       image: pretrain/tile*/images/image_part_*.jpg
@@ -28,11 +25,4 @@ dataset:
       gsd_m: 0.25
       scale: 0.5
   sets:
-    pretrain: 400
-    pretrain_val: 64
     val: 100
-    test: 200
-    test_source: holdout
-    val_fraction: 0.3
-    split_block_m: 100.0
-    pretrain_val_fraction: 0.2

@@ -9,11 +9,8 @@ dataset:
   root: ${oc.env:IPPAL_POTSDAM,data/external/potsdam}
   classes: [impervious, building, low_vegetation, tree, car, clutter]
   colours: [[255, 255, 255], [0, 0, 255], [0, 255, 255], [0, 255, 0], [255, 255, 0], [255, 0, 0]]
-  ignore_index: 255
-  encoding:
-    kind: colour            # 5_Labels_all: ISPRS colour coding; the colours above
+  encoding:                 # 5_Labels_all: ISPRS colour coding, the colours above
     ignore_colours: [[0, 0, 0]]
-  seed: 0
   world:
     raster:
       image: [2_Ortho_RGB/top_potsdam_2_10_RGB.tif, 2_Ortho_RGB/top_potsdam_2_11_RGB.tif,
@@ -45,12 +42,7 @@ dataset:
     pretrain_val: 100
     val: 200
     test: 1000
-    test_source: holdout
-    val_fraction: 0.3
-    split_block_m: 100.0
-    pretrain_val_fraction: 0.2
 uav:
   camera:
     altitude_m: 30.0
-    fov_deg: [90.0, 90.0]
     resolution_px: [400, 400]

@@ -8,34 +8,24 @@ dataset:
   root: ${oc.env:IPPAL_RIT18,data/external/rit18}
   classes: [road, vegetation, building, rocks_sand, water]
   colours: [[128, 128, 128], [0, 160, 0], [200, 0, 0], [210, 180, 140], [0, 90, 200]]
-  ignore_index: 255
   encoding:
     kind: index
     # raw id -> class: 1 road marking, 4 vehicle, 18 asphalt -> road; 2 tree, 13 other vegetation,
     # 14 grass -> vegetation; 3 building; 12 rocks, 15 sand -> rocks_sand; 16 lake, 17 pond -> water.
     index_map: {1: 0, 4: 0, 18: 0, 2: 1, 13: 1, 14: 1, 3: 2, 12: 3, 15: 3, 16: 4, 17: 4}
     ignore_values: [0, 5, 6, 7, 8, 9, 10, 11, 255]
-  seed: 0
   world:
     raster:
       image: rgb_ortho.png
       labels: anno_ortho.png
       gsd_m: 0.08
-      scale: 1.0
-  holdout: null
   pretrain:
-    synthetic: {style: ashford, size_px: [1600, 1600], gsd_m: 0.5, seed: 2}
+    synthetic: {style: ashford, size_px: [1600, 1600], seed: 2}
   sets:
-    pretrain: 400
-    pretrain_val: 64
     val: 200
     test: 1000
     test_source: flight_world
-    val_fraction: 0.3
-    split_block_m: 100.0
-    pretrain_val_fraction: 0.2
 uav:
   camera:
     altitude_m: 15.0
-    fov_deg: [90.0, 90.0]
     resolution_px: [400, 400]

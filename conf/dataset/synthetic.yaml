@@ -6,20 +6,11 @@ dataset:
   name: synthetic
   classes: [impervious, building, low_vegetation, tree, car, clutter]
   colours: [[255, 255, 255], [0, 0, 255], [0, 255, 255], [0, 255, 0], [255, 255, 0], [255, 0, 0]]
-  ignore_index: 255
-  seed: 0
   world:
-    synthetic: {style: riverton, size_px: [1600, 1600], gsd_m: 0.5, seed: 0}
+    synthetic: {style: riverton, size_px: [1600, 1600]}
   holdout:
-    synthetic: {style: riverton, size_px: [1600, 1600], gsd_m: 0.5, seed: 1}
+    synthetic: {style: riverton, size_px: [1600, 1600], seed: 1}
   pretrain:
-    synthetic: {style: ashford, size_px: [1600, 1600], gsd_m: 0.5, seed: 2}
+    synthetic: {style: ashford, size_px: [1600, 1600], seed: 2}
   sets:
-    pretrain: 400
-    pretrain_val: 64
     val: 100
-    test: 200
-    test_source: holdout
-    val_fraction: 0.3
-    split_block_m: 100.0
-    pretrain_val_fraction: 0.2

@@ -22,7 +22,6 @@ pretrain:
     accelerator: gpu
     precision: 16-mixed
 train:
-  batch_size: 8
   max_steps: 5000
   val_every_steps: 250
   patience: 6

@@ -7,7 +7,7 @@ The groups that choose *code* (``planner``, ``acquisition``, ``model``) get a st
 from the target's constructor signature (the signature is the schema): ``conf/planner/cmaes.yaml`` names
 it in its defaults list (``/target/<class path>@_here_``) and states only what differs.
 
-:func:`register` stores the mirrors in Hydra's ConfigStore (``ippal_schema``, ``ippal_sweep_schema``,
+:func:`register` stores the mirrors in Hydra's ConfigStore (``schema/experiment``, ``schema/sweep``,
 ``target/<class path>``); the Hydra plugin module ``hydra_plugins.ippal_resolvers`` calls it, so that
 DVC's own composition (``dvc exp run -S ...``) sees the same tree. :func:`validate` checks a composed
 config completely (every section built, planner and acquisition instantiated, the model's arguments
@@ -233,8 +233,8 @@ def register() -> None:
     from hydra.core.config_store import ConfigStore
 
     store = ConfigStore.instance()
-    store.store(name="ippal_schema", node=schema_of(ExperimentConfig))
-    store.store(name="ippal_sweep_schema", node=schema_of(SweepConfig))
+    store.store(group="schema", name="experiment", node=schema_of(ExperimentConfig), package="_global_")
+    store.store(group="schema", name="sweep", node=schema_of(SweepConfig), package="_global_")
     for group in TARGET_GROUPS:
         for cls in discover(group):
             store.store(group="target", name=class_path(cls), node=target_schema(group, cls))

@@ -6,8 +6,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -71,11 +72,23 @@ def composition_error(exc: Exception, overrides: Sequence[str], config_dir: Path
     """A Hydra/OmegaConf composition failure as a :class:`ConfigError` naming the key where known."""
     from ippal.config.targets import available_choices
 
-    for cause in (exc, exc.__cause__, exc.__context__):
+    from ippal.config.structured import expected_type
+
+    causes: list[BaseException] = []
+    cause: BaseException | None = exc
+    while cause is not None and cause not in causes:
+        causes.append(cause)
+        cause = cause.__cause__ or cause.__context__
+    for cause in causes:
+        if isinstance(cause, ConfigError):  # raised by a resolver (e.g. num_missions < 1)
+            return cause
+    for cause in causes:
         key = getattr(cause, "full_key", None)
         if key:
-            message = str(getattr(cause, "msg", None) or cause).splitlines()[0]
-            value = next((o.split("=", 1)[1] for o in overrides if o.lstrip("+~").split("=", 1)[0] == key), None)
+            message = expected_type(str(getattr(cause, "msg", None) or cause).splitlines()[0])
+            value = next(
+                (o.split("=", 1)[1] for o in overrides if o.lstrip("+~").split("=", 1)[0].startswith(str(key))), None
+            )
             if "not in struct" in message or "not in '" in message or "Could not append" in message:
                 message = f"a known key (no such key in the schema: {message})"
             return ConfigError(str(key), value, message)
@@ -91,6 +104,42 @@ def to_yaml(cfg: DictConfig) -> str:
 
 
 def write_params(path: Path, overrides: Sequence[str] = (), config_dir: Path | None = None) -> DictConfig:
+    """Compose and write ``path`` atomically, refusing while DVC runs in the repository holding it."""
     cfg = compose(overrides, config_dir)
-    atomic_write_text(path, to_yaml(cfg))
+    with dvc_lock_free(Path(path).resolve().parent):
+        atomic_write_text(path, to_yaml(cfg))
     return cfg
+
+
+DVC_RUNNING = (
+    "DVC is running in {root} (it holds .dvc/tmp/lock): params.yaml was not changed. Wait for "
+    "`dvc repro` / `dvc exp run` to finish and compose again (DVC records params.yaml as it is when "
+    "each stage ends, so changing it under a running pipeline makes dvc.lock lie)"
+)
+
+
+@contextlib.contextmanager
+def dvc_lock_free(root: Path) -> Iterator[None]:
+    """Hold DVC's repository lock (``.dvc/tmp/lock``, zc.lockfile as DVC takes it) for the block.
+
+    Raises :class:`IppalError` at once if DVC holds it. Holding it while writing keeps DVC from
+    starting half-way through (DVC retries its lock for a few seconds before giving up).
+    """
+    if not (root / ".dvc").is_dir():
+        yield
+        return
+    try:
+        import zc.lockfile
+    except ImportError:  # DVC not installed: nothing can hold its lock
+        yield
+        return
+    lock_path = root / ".dvc" / "tmp" / "lock"
+    lock_path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        lock = zc.lockfile.LockFile(str(lock_path))
+    except zc.lockfile.LockError:
+        raise IppalError(DVC_RUNNING.format(root=root)) from None
+    try:
+        yield
+    finally:
+        lock.close()

@@ -6,6 +6,8 @@ its images into the cumulative labelled set ``i`` and re-trains model ``i + 1``.
 
 from __future__ import annotations
 
+from ippal.core.errors import ConfigError
+
 INITIAL_LABELLED = "initial"
 """The labelled set before the first mission (empty: no target-domain labels are available)."""
 
@@ -26,7 +28,7 @@ def labelled_name(index: int) -> str:
 def iteration_items(num_missions: int) -> list[dict[str, object]]:
     """One dict per iteration with the names DVC's ``foreach`` templates into each stage."""
     if int(num_missions) < 1:
-        raise ValueError(f"num_missions must be at least 1, got {num_missions}")
+        raise ConfigError("num_missions", num_missions, "at least 1 mission")
     return [
         {
             "i": i,

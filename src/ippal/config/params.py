@@ -7,6 +7,7 @@ from typing import TypeVar
 
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.config.iterations import iteration_items
 from ippal.config.resolvers import register_resolvers
 from ippal.core.errors import ConfigError, DataError
 
@@ -25,7 +26,31 @@ def load_params(path: str | Path = "params.yaml") -> DictConfig:
         raise DataError(path, f"not valid YAML: {exc}") from None
     if not isinstance(cfg, DictConfig):
         raise DataError(path, "expected a mapping at the top level")
+    check_iterations(cfg, path)
     return cfg
+
+
+def check_iterations(cfg: DictConfig, path: Path) -> None:
+    """Refuse params whose ``iterations`` are not those of ``num_missions`` (a hand-edited params.yaml).
+
+    DVC's foreach runs one mission per item of ``iterations`` while ``evaluate`` reads ``num_missions``:
+    if they disagree the pipeline would silently evaluate the wrong number of models.
+    """
+    if "num_missions" not in cfg and "iterations" not in cfg:
+        return
+    num = cfg.get("num_missions")
+    try:
+        expected = iteration_items(int(num))
+    except (TypeError, ValueError):
+        raise ConfigError("num_missions", num, "an integer >= 1", source=str(path)) from None
+    found = OmegaConf.to_container(cfg.iterations, resolve=True) if "iterations" in cfg else None
+    if found != expected:
+        count = len(found) if isinstance(found, list) else found
+        raise DataError(
+            path,
+            f"'iterations' ({count} items) do not match num_missions = {num}: params.yaml is generated; "
+            f"run `ippal compose` (with your overrides, e.g. num_missions={num}) instead of editing it",
+        )
 
 
 def section(cfg: DictConfig, key: str):

@@ -202,15 +202,21 @@ def validate(mirror: type, data: Any, key: str) -> dict[str, Any]:
 _OMEGACONF_TYPES = {"Integer": "an integer", "Float": "a number", "Boolean": "true or false", "String": "a string"}
 
 
+def expected_type(message: str) -> str:
+    """OmegaConf's "Value 'x' of type 'str' could not be converted to Float" as "a number"."""
+    for omegaconf_name, expected in _OMEGACONF_TYPES.items():
+        if message.endswith(f"could not be converted to {omegaconf_name}"):
+            return expected
+    return message
+
+
 def omegaconf_error(exc: OmegaConfBaseException, data: Any, key: str) -> ConfigError:
     """An OmegaConf validation error as a :class:`ConfigError` with the full key."""
     full = str(getattr(exc, "full_key", "") or "")
     message = str(getattr(exc, "msg", None) or exc).splitlines()[0]
     if "Missing mandatory value" in message:
         return ConfigError(join(key, full), None, "a value (the key is missing)")
-    for omegaconf_name, expected in _OMEGACONF_TYPES.items():
-        if message.endswith(f"could not be converted to {omegaconf_name}"):
-            message = expected
+    message = expected_type(message)
     if " is not a subclass of " in message or "Invalid type assigned" in message:
         message = f"a mapping ({message})"
     return ConfigError(join(key, full) if full else key, _lookup(data, full) if full else data, message)

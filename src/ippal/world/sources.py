@@ -186,8 +186,10 @@ def build_worlds(cfg: DatasetConfig, root: Path) -> tuple[World, World | None, l
     if uses_raster and not data_root.is_dir():
         raise DataError(
             data_root,
-            "dataset root folder not found (config key 'dataset.root'; for the "
-            "bundled real data set IPPAL_REALDATA to the realdata folder)",
+            f"dataset root folder not found (config key 'dataset.root'). The path is fixed in params.yaml "
+            f"when composing: point dataset.root, or the environment variable conf/dataset/{cfg.name}.yaml "
+            f"reads (IPPAL_REALDATA for the bundled real data), at the data and run "
+            f"`ippal compose dataset={cfg.name}` again; setting the variable only for `dvc repro` has no effect",
         )
     worlds = build_source(cfg.world, cfg, data_root, "world", "dataset.world")
     if len(worlds) != 1:
