@@ -70,9 +70,8 @@ def compose(
 
 def composition_error(exc: Exception, overrides: Sequence[str], config_dir: Path) -> ConfigError:
     """A Hydra/OmegaConf composition failure as a :class:`ConfigError` naming the key where known."""
-    from ippal.config.targets import available_choices
-
     from ippal.config.structured import expected_type
+    from ippal.config.targets import available_choices
 
     causes: list[BaseException] = []
     cause: BaseException | None = exc
