@@ -22,6 +22,8 @@ class CMAESPlanner(MapPlanner):
        the first leg). Initial step sizes ``sigma_fp`` footprints, ``popsize`` x ``maxiter``.
     3. The better of the greedy and the CMA-ES path is kept, so the result never scores below its
        greedy initialisation.
+
+    Defaults: the paper's Potsdam lattice 40 m and sigma 30 m with its 60 m footprint.
     """
 
     name = "cmaes"

@@ -17,7 +17,9 @@ class CoveragePlanner(Planner):
     direction: even missions sweep rows along x, odd missions columns along y. Lanes and waypoints
     are spaced *at most* one step apart, evenly between the bounds (so a step of one footprint leaves
     no gaps). The pattern starts at the corner nearest to the UAV. When the next waypoint is out of
-    budget the mission ends.
+    budget the mission ends. ``alternate: false`` sweeps rows in every mission.
+
+    Defaults: the paper's Potsdam steps 30/50/70 m with its 60 m footprint.
     """
 
     name = "coverage"

@@ -17,6 +17,9 @@ class FrontierPlanner(MapPlanner):
     sampled every ``spacing_fp`` footprints along its contours. Candidates are clipped into the
     bounds; the current pose and unaffordable candidates are skipped. With no frontier left (the
     whole world explored) a lattice of ``spacing_fp`` candidates is used instead.
+    ``blocks_per_footprint`` sets the resolution of the footprint sums (blocks per footprint side).
+
+    Default spacing: the paper's 100 cells of 0.15 m with its 60 m footprint.
     """
 
     name = "frontier"

@@ -29,6 +29,8 @@ class LocalPlanner(Planner):
     map (the current image is already counted, so counts are >= 1). The UAV moves ``step_fp``
     footprints toward the best edge; a move the bounds would shorten below half a step falls back to
     the next-best edge; an unaffordable one ends the mission.
+
+    Default step: the paper's Potsdam 50 m with its 60 m footprint; ``edge_fp`` is a fraction of it.
     """
 
     name = "local"

@@ -41,6 +41,8 @@ class MCTSPlanner(MapPlanner):
     p -> p' is gain(p') / (cost(p, p') + 1 s) with the training counts forward-simulated along the
     tree path (the paper's eq. 10). After ``simulations`` simulations the root child with the best mean
     value is flown. Actions leaving the bounds or the budget are invalid; no maps are copied.
+
+    Default steps: the paper's Potsdam 30/70/120/180/250 m with its 60 m footprint.
     """
 
     name = "mcts"

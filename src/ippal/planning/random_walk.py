@@ -16,6 +16,7 @@ class LocalRandomWalk(Planner):
 
     A step that would leave the bounds is shortened to the boundary; directions that move less than
     a quarter step that way are dropped and another is drawn. Ends when no direction is affordable.
+    Default step: the paper's 50 m on Potsdam (60 m footprint).
     """
 
     name = "local_random"
@@ -38,7 +39,8 @@ class LocalRandomWalk(Planner):
 class GlobalRandomWalk(Planner):
     """Jumps a random distance in [min_radius_fp, max_radius_fp] footprints in a random heading.
 
-    Candidates outside the bounds or the budget are redrawn, up to ``max_tries`` times.
+    Candidates outside the bounds or the budget are redrawn, up to ``max_tries`` times. Default radii:
+    the paper's 30 m and 90 m on Potsdam (60 m footprint).
     """
 
     name = "global_random"
