@@ -97,35 +97,45 @@ def _tiny(data, n_train=24, n_val=8):
     return train.subset(range(n_train)), test.subset(range(n_val))
 
 
-def test_selection_keeps_the_first_of_equal_scores_and_the_weights_of_that_check(data, tmp_path, monkeypatch):
-    """Only a strictly better check replaces the kept weights; the returned weights are that check's."""
+def test_selection_keeps_the_first_best_check_and_its_weights(data, tmp_path, monkeypatch):
+    """Only a strictly better check replaces the kept weights (of equal scores the first stays), the
+    returned network holds that check's weights, and early stopping counts checks without improvement."""
+    import copy
     import tempfile
 
+    import ippal.learning.training as training
+
+    script = [0.3, 0.5, 0.5, 0.4] + [0.9] * 20  # a tie at checks 2 and 3, then worse: patience 2 stops
+
+    class Scripted(training.SegmentationMetrics):
+        calls = 0
+
+        def compute(self, class_names):
+            Scripted.calls += 1
+            return {**super().compute(class_names), "miou": script[Scripted.calls - 1]}
+
+    states = []
+    real_end = training.SegmentationModule.on_validation_epoch_end
+
+    def recording_end(self):
+        states.append(copy.deepcopy(self.network.state_dict()))
+        real_end(self)
+
+    monkeypatch.setattr(training, "SegmentationMetrics", Scripted)
+    monkeypatch.setattr(training.SegmentationModule, "on_validation_epoch_end", recording_end)
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the best-weights folder goes here, then away
     train, val = _tiny(data)
-    # A learning rate too small to change a prediction: every check scores the same mIoU.
-    cfg = TrainConfig(batch_size=8, max_steps=8, val_every_steps=2, patience=5, lr=1e-9, weight_decay=0.0)
+    cfg = TrainConfig(batch_size=8, max_steps=40, val_every_steps=2, patience=2, lr=5e-3)
     ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
     result = fit(ck, train, val, cfg, 255, seed=1, dropout=0.5)
-    scores = [h["val_miou"] for h in result.history]
-    assert [h["step"] for h in result.history] == [2, 4, 6, 8] and len(set(scores)) == 1
-    assert result.best["step"] == 2 and ck.meta["best_step"] == [2]
+    assert [h["step"] for h in result.history] == [2, 4, 6, 8] and result.steps == 8
+    assert [h["val_miou"] for h in result.history] == script[:4]
+    assert result.best["step"] == 4 and result.best["miou"] == 0.5 and ck.meta["best_step"] == [4]
+    kept = ck.members[0].state_dict()
+    for name, value in states[1].items():  # the weights of the check at step 4
+        torch.testing.assert_close(kept[name], value, rtol=0, atol=0)
+    assert any(not torch.equal(kept[n], states[2][n]) for n in kept)  # not those of the tie at step 6
     assert list(tmp_path.iterdir()) == []  # the temporary checkpoint folder is removed
-    # Noisy training, stopped early: the kept step is the first maximum, and the network holds its weights.
-    cfg = TrainConfig(batch_size=8, max_steps=40, val_every_steps=4, patience=2, lr=3e-2, lr_schedule="constant")
-    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=2)
-    result = fit(ck, train, val, cfg, 255, seed=2, dropout=0.5)
-    scores = [h["val_miou"] for h in result.history]
-    first_max = result.history[int(np.argmax(scores))]["step"]
-    assert result.steps < 40 and first_max < result.history[-1]["step"]  # stopped early after the best check
-    assert result.best["step"] == first_max and result.best["miou"] == max(scores)
-    from ippal.learning.metrics import SegmentationMetrics
-
-    metrics = SegmentationMetrics(6, 255)
-    with torch.no_grad():
-        x = torch.from_numpy(val.images).permute(0, 3, 1, 2).float().div(255.0)
-        metrics.update(torch.softmax(ck.members[0].eval()(x), 1), val.labels)
-    assert metrics.compute([f"c{i}" for i in range(6)])["miou"] == pytest.approx(result.best["miou"], abs=1e-12)
 
 
 def test_fewer_steps_than_the_validation_interval_still_select(data):
