@@ -10,6 +10,7 @@ from ippal.core.imageset import ImageSet
 from ippal.learning.inference import InferenceConfig, predict
 from ippal.learning.models import NetworkSpec, new_checkpoint
 from ippal.learning.training import TrainConfig, TrainingDiverged, class_weights, fit, paper_weight_decay
+from ippal.pipeline.common import constant_baseline, evaluate_checkpoint
 from ippal.uav.camera import Camera, CameraConfig
 from ippal.uav.sampling import sample_poses
 from ippal.world.synthetic.generator import generate_world
@@ -42,10 +43,20 @@ def trained(data):
 
 
 def test_training_learns_and_keeps_the_best_state(trained, data):
+    """Measured: untrained 0.07, constant class 0.05, first check 0.12, best 0.39 validation mIoU."""
     ck, result = trained
+    train, test = data
+    names = [f"c{i}" for i in range(6)]
     scores = [h["val_miou"] for h in result.history]
     assert result.best["miou"] == pytest.approx(max(scores))
-    assert result.best["miou"] > 0.35 > scores[0] - 0.2
+    # The kept network is the one that scored best (deterministic pass on the validation set).
+    kept = evaluate_checkpoint(ck, test, InferenceConfig("deterministic"), 255)
+    assert kept["miou"] == pytest.approx(result.best["miou"], abs=1e-6)
+    # It learned: far above the untrained network and the most frequent class, and above its first check.
+    untrained = evaluate_checkpoint(new_checkpoint(SPEC, names, seed=0), test, InferenceConfig("deterministic"), 255)
+    constant = constant_baseline(train.labels, test, 6, 255, names)
+    assert result.best["miou"] > max(untrained["miou"], constant["miou"]) + 0.2
+    assert result.best["miou"] > scores[0] + 0.15
     assert ck.meta["weight_decay"] == pytest.approx(paper_weight_decay(0.5, 200))
 
 
