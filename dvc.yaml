@@ -1,6 +1,7 @@
 # The experiment as a DVC pipeline. Paths follow ippal.pipeline.layout; per-iteration names come from
 # `iterations` in params.yaml (composed from conf/ by `ippal compose`, generated from num_missions).
-# tests/test_dvc_yaml.py keeps this file and the code in agreement.
+# tests/test_dvc_yaml.py keeps this file and the code in agreement. The code deps (stages/, src/) are
+# each stage's import closure: `python -m ippal.pipeline.stage_deps --write` regenerates them.
 stages:
   tile_dataset:
     cmd: python stages/tile_dataset.py
