@@ -193,8 +193,18 @@ def target_schema(group: str, cls: type) -> type:
     path = class_path(cls)
     if path not in _TARGET_SCHEMAS:
         spec = TARGET_GROUPS[group]
-        _TARGET_SCHEMAS[path] = signature_schema(cls, path, spec.runtime, spec.extra)
+        name = f"target__{group}__{path.replace('.', '__')}"
+        _TARGET_SCHEMAS[path] = signature_schema(cls, path, spec.runtime, spec.extra, __name__, name)
     return _TARGET_SCHEMAS[path]
+
+
+def __getattr__(name: str) -> type:
+    """Rebuild a target schema on first use in a fresh process (unpickling a config)."""
+    if name.startswith("target__"):
+        group, _, path = name[len("target__") :].partition("__")
+        module, _, cls_name = path.replace("__", ".").rpartition(".")
+        return target_schema(group, getattr(importlib.import_module(module), cls_name))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def target_node(data: Mapping[str, Any], group: str) -> dict[str, Any]:

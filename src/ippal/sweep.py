@@ -79,6 +79,9 @@ def main(cfg: DictConfig) -> float:
         raise IppalError(f"the sweep's MLflow set-up failed, no job runs: {os.environ[SETUP_ERROR_ENV]}")
     params = experiment_params(cfg)
     try:
+        from ippal.schema import validate_experiment
+
+        validate_experiment(params)  # ranges and `+key` typos, as `ippal compose` checks them
         run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), log=lambda m: print(f"{job_dir.name}: {m}"))
     except IppalError as exc:
         print(f"error in job {job_dir.name}: {exc}", file=sys.stderr)

@@ -201,3 +201,17 @@ def test_changing_a_default_in_one_place_changes_params(tmp_path):
     params = yaml.safe_load(out.stdout)
     assert params["mission"]["budget_s"] == 777.0
     assert params["planner"]["popsize"] == 17
+
+
+def test_composed_config_unpickles_in_a_fresh_process():
+    """Launchers (joblib, submitit) pickle the composed config: the schema classes must be importable."""
+    import pickle
+
+    cfg = compose_params(["planner=mcts", "acquisition=novelty"])
+    code = (
+        "import pickle, sys; c = pickle.loads(sys.stdin.buffer.read()); "
+        "print(c.planner.simulations, c.dataset.encoding.kind, type(c.acquisition._metadata.object_type).__name__)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(cfg), capture_output=True, timeout=300)
+    assert result.returncode == 0, result.stderr.decode()[-3000:]
+    assert result.stdout.decode().split() == ["1000", "colour", "type"]

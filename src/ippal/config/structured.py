@@ -115,9 +115,37 @@ def schema_of(cls: type) -> type:
         fields.append((f.name, _omegaconf_type(hints[f.name]), _field(default)))
     mirror = dataclasses.make_dataclass(cls.__name__, fields, kw_only=True)
     mirror.__doc__ = cls.__doc__
-    mirror.__module__ = cls.__module__
+    publish(mirror, __name__, mirror_name(cls))
     _MIRRORS[cls] = mirror
     return mirror
+
+
+def mirror_name(cls: type) -> str:
+    """The module-level name of ``cls``'s mirror: its class path with ``__`` for dots."""
+    return "mirror__" + f"{cls.__module__}.{cls.__qualname__}".replace(".", "__")
+
+
+def publish(mirror: type, module: str, name: str) -> None:
+    """Make ``mirror`` importable as ``module.name``, so that pickled configs refer to it.
+
+    OmegaConf nodes keep their structured-config class; launchers (joblib, submitit) pickle the
+    composed config into other processes, where the class is found by that name (see ``__getattr__``).
+    """
+    import sys
+
+    mirror.__module__ = module
+    mirror.__qualname__ = mirror.__name__ = name
+    setattr(sys.modules[module], name, mirror)
+
+
+def __getattr__(name: str) -> type:
+    """Rebuild a mirror on first use in a fresh process (unpickling a config)."""
+    if name.startswith("mirror__"):
+        module, _, cls_name = name[len("mirror__") :].replace("__", ".").rpartition(".")
+        import importlib
+
+        return schema_of(getattr(importlib.import_module(module), cls_name))
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def signature_schema(
@@ -125,12 +153,15 @@ def signature_schema(
     path: str,
     runtime: Sequence[str] = (),
     extra: Sequence[tuple[str, Any, Any]] = (),
+    module: str | None = None,
+    qualname: str | None = None,
 ) -> type:
     """A structured config for ``_target_: path``: ``name`` and every keyword parameter of ``target``.
 
     ``runtime`` parameters (supplied by the code, e.g. ``num_classes``) are left out; ``extra`` adds
     ``(name, annotation, default)`` fields that are not constructor parameters (e.g. ``ensemble_size``).
-    Parameter defaults are the constructor's own: the signature is the schema.
+    Parameter defaults are the constructor's own: the signature is the schema. With ``module`` and
+    ``qualname`` the schema is published there (:func:`publish`) so that pickled configs find it.
     """
     hints = typing.get_type_hints(target.__init__) if inspect.isclass(target) else typing.get_type_hints(target)
     fields: list[tuple[str, Any, dataclasses.Field]] = [
@@ -145,6 +176,8 @@ def signature_schema(
         fields.append((name, _omegaconf_type(hint), _field(default)))
     mirror = dataclasses.make_dataclass(f"{getattr(target, '__name__', 'target')}Config", fields, kw_only=True)
     mirror.__doc__ = f"Parameters of {path} (its constructor's signature)."
+    if module and qualname:
+        publish(mirror, module, qualname)
     return mirror
 
 
