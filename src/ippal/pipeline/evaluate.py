@@ -38,8 +38,13 @@ CURVE_KEYS = ("miou", "accuracy", "f1", "ece")
 
 @dataclass(frozen=True)
 class EvaluationConfig:
+    """The ``evaluation`` section."""
+
     inference: InferenceConfig | None = None
+    """How the test set is predicted: null means the experiment's ``inference``; or e.g.
+    ``{method: deterministic}``."""
     ece_bins: int = 20
+    """Confidence bins of the expected calibration error."""
 
     def __post_init__(self) -> None:
         check(self.ece_bins >= 2, self, "ece_bins", "at least 2 bins")
