@@ -11,6 +11,7 @@ import typing
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from omegaconf import OmegaConf
 
@@ -44,11 +45,13 @@ def test_every_option_composes_and_builds(group, name):
     dataset = build(DatasetConfig, cfg.dataset, "dataset")
     planner = instantiate(cfg.planner, "planner", "planner", TARGET_GROUPS["planner"].base_class())
     acquisition = instantiate(cfg.acquisition, "acquisition", "acquisition", TARGET_GROUPS["acquisition"].base_class())
-    assert planner.name == cfg.planner.name or group != "planner"
-    assert type(acquisition).__name__ in cfg.acquisition._target_
+    assert planner.name == cfg.planner.name
+    assert cfg.acquisition._target_.endswith(type(acquisition).__name__)
     spec = NetworkSpec.from_config(cfg.model, "model")
-    network = spec.build(len(dataset.classes))
-    assert network.classifier.out_channels == len(dataset.classes) if hasattr(network, "classifier") else True
+    network = spec.build(len(dataset.classes)).eval()
+    with torch.inference_mode():
+        logits = network(torch.zeros(1, 3, 32, 32))
+    assert tuple(logits.shape) == (1, len(dataset.classes), 32, 32)
     if group in ("dataset", "model", "acquisition", "planner"):
         assert cfg[group].name == name
 
