@@ -164,3 +164,20 @@ def test_compose_refuses_while_dvc_holds_the_repository_lock(tmp_path):
 
         with pytest.raises(LockError):
             make_lock(str(tmp_path / ".dvc" / "tmp" / "lock")).lock()
+
+
+def test_compose_refuses_while_dvc_holds_a_hardlink_lock(tmp_path):
+    """DVC with core.hardlink_lock takes a flufl lock: a hard link to its claim file."""
+    from dvc.lock import make_lock
+
+    (tmp_path / ".dvc" / "tmp").mkdir(parents=True)
+    lock = make_lock(
+        str(tmp_path / ".dvc" / "tmp" / "lock"), tmp_dir=str(tmp_path / ".dvc" / "tmp"), hardlink_lock=True
+    )
+    lock.lock()
+    try:
+        with pytest.raises(IppalError, match="DVC is running"):
+            write_params(tmp_path / "params.yaml", [], PROJECT_ROOT / "conf")
+    finally:
+        lock.unlock()
+    write_params(tmp_path / "params.yaml", [], PROJECT_ROOT / "conf")

@@ -134,6 +134,8 @@ def dvc_lock_free(root: Path) -> Iterator[None]:
         return
     lock_path = root / ".dvc" / "tmp" / "lock"
     lock_path.parent.mkdir(parents=True, exist_ok=True)
+    if lock_path.exists() and lock_path.stat().st_nlink > 1:  # core.hardlink_lock: flufl's hard-linked claim
+        raise IppalError(DVC_RUNNING.format(root=root))
     try:
         lock = zc.lockfile.LockFile(str(lock_path))
     except zc.lockfile.LockError:
