@@ -11,6 +11,7 @@ import typing
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from omegaconf import OmegaConf
 
@@ -44,11 +45,13 @@ def test_every_option_composes_and_builds(group, name):
     dataset = build(DatasetConfig, cfg.dataset, "dataset")
     planner = instantiate(cfg.planner, "planner", "planner", TARGET_GROUPS["planner"].base_class())
     acquisition = instantiate(cfg.acquisition, "acquisition", "acquisition", TARGET_GROUPS["acquisition"].base_class())
-    assert planner.name == cfg.planner.name or group != "planner"
-    assert type(acquisition).__name__ in cfg.acquisition._target_
+    assert planner.name == cfg.planner.name
+    assert cfg.acquisition._target_.endswith(type(acquisition).__name__)
     spec = NetworkSpec.from_config(cfg.model, "model")
-    network = spec.build(len(dataset.classes))
-    assert network.classifier.out_channels == len(dataset.classes) if hasattr(network, "classifier") else True
+    network = spec.build(len(dataset.classes)).eval()
+    with torch.inference_mode():
+        logits = network(torch.zeros(1, 3, 32, 32))
+    assert tuple(logits.shape) == (1, len(dataset.classes), 32, 32)
     if group in ("dataset", "model", "acquisition", "planner"):
         assert cfg[group].name == name
 
@@ -201,3 +204,17 @@ def test_changing_a_default_in_one_place_changes_params(tmp_path):
     params = yaml.safe_load(out.stdout)
     assert params["mission"]["budget_s"] == 777.0
     assert params["planner"]["popsize"] == 17
+
+
+def test_composed_config_unpickles_in_a_fresh_process():
+    """Launchers (joblib, submitit) pickle the composed config: the schema classes must be importable."""
+    import pickle
+
+    cfg = compose_params(["planner=mcts", "acquisition=novelty"])
+    code = (
+        "import pickle, sys; c = pickle.loads(sys.stdin.buffer.read()); "
+        "print(c.planner.simulations, c.dataset.encoding.kind, type(c.acquisition._metadata.object_type).__name__)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(cfg), capture_output=True, timeout=300)
+    assert result.returncode == 0, result.stderr.decode()[-3000:]
+    assert result.stdout.decode().split() == ["1000", "colour", "type"]
