@@ -1,11 +1,20 @@
-"""Stage scripts report bad input in one line (exit code 2), without a traceback."""
+"""Stage scripts log their summary at INFO and report bad input in one line (exit code 2), without a traceback."""
 
+import os
+import re
 import subprocess
 import sys
 
 
-def run(project_root, *args, cwd=None):
-    return subprocess.run([sys.executable, *args], cwd=cwd or project_root, capture_output=True, text=True, timeout=120)
+def run(project_root, *args, cwd=None, env=None):
+    return subprocess.run(
+        [sys.executable, *args],
+        cwd=cwd or project_root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, **(env or {})},
+    )
 
 
 def test_missing_params_file(project_root, tmp_path):
@@ -54,3 +63,58 @@ def test_compose_cli_reports_unknown_groups(project_root, tmp_path):
     )
     assert result.returncode == 2 and "Could not find 'planner/teleport'" in result.stderr
     assert "coverage" in result.stderr and "Traceback" not in result.stderr
+
+
+STEP_SCRIPT = """
+import logging
+from ippal.core.errors import DataError
+from ippal.pipeline.cli import run_stage
+
+def step(params, root):
+    logging.getLogger("ippal.demo").info("demo summary: 3 things")
+    if params.mode == "error":
+        raise DataError(root / "data" / "world", "world folder not found")
+    if params.mode == "interrupt":
+        raise KeyboardInterrupt
+
+run_stage(step, "demo")
+"""
+
+
+def test_run_stage_output_error_and_interrupt(tmp_path):
+    """Summary and timing at INFO; an error as one line (exit 2); Ctrl-C as one line (exit 130)."""
+    script = tmp_path / "demo.py"
+    script.write_text(STEP_SCRIPT)
+    results = {}
+    for mode in ("ok", "error", "interrupt"):
+        (tmp_path / f"{mode}.yaml").write_text(f"mode: {mode}\n")
+        results[mode] = run(tmp_path, str(script), "--params", f"{mode}.yaml", "--root", str(tmp_path))
+    ok, error, interrupt = results["ok"], results["error"], results["interrupt"]
+    assert ok.returncode == 0 and ok.stdout == ""
+    lines = ok.stderr.splitlines()
+    assert lines[0] == "demo summary: 3 things" and len(lines) == 2
+    assert re.fullmatch(r"demo: done in \d+\.\d s", lines[1])
+    assert error.returncode == 2
+    assert error.stderr.splitlines() == [
+        "demo summary: 3 things",
+        f"error: {tmp_path / 'data' / 'world'}: world folder not found",
+    ]
+    assert interrupt.returncode == 130
+    assert interrupt.stderr.splitlines()[1:] == [
+        "error: interrupted: nothing was written; run the stage again to redo it"
+    ]
+
+
+def test_stage_logs_its_summary_at_info_and_obeys_the_level(project_root, tmp_path):
+    from ippal.config.compose import to_yaml
+    from tests.conftest import TINY_DATASET, compose_params
+
+    (tmp_path / "params.yaml").write_text(to_yaml(compose_params(TINY_DATASET)))
+    args = (str(project_root / "stages" / "tile_dataset.py"), "--params", "params.yaml", "--root", str(tmp_path))
+    result = run(tmp_path, *args)
+    assert result.returncode == 0, result.stderr
+    lines = result.stderr.splitlines()
+    assert lines[0].startswith("flight world 'world': 160 x 160 m"), lines
+    assert re.fullmatch(r"tile_dataset: done in \d+\.\d s", lines[-1]), lines
+    quiet = run(tmp_path, *args, env={"IPPAL_LOG_LEVEL": "WARNING"})
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr

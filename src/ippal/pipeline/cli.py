@@ -1,8 +1,13 @@
-"""Entry-point helper for the stage scripts: load params, run a step, report errors without tracebacks."""
+"""Entry-point helper for the stage scripts: load params, run a step, report errors without tracebacks.
+
+Output goes through :mod:`logging` (configured here by :func:`ippal.core.logs.configure_logging`):
+the step's summary and ``<stage>: done in X s`` at INFO, an error as one ``error: ...`` line.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import time
@@ -12,7 +17,9 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from ippal.core.errors import IppalError
+from ippal.core.logs import configure_logging
 
+logger = logging.getLogger(__name__)
 Step = Callable[..., object]
 
 
@@ -26,9 +33,11 @@ def quiet_third_party() -> None:
 def run_stage(step: Step, description: str, with_iteration: bool = False) -> None:
     """Parse ``--params`` (and ``--iteration``), run ``step(params, root[, iteration])``.
 
-    A :class:`~ippal.core.errors.IppalError` ends the process with its message and exit code 2.
+    A :class:`~ippal.core.errors.IppalError` ends the process with its message and exit code 2,
+    Ctrl-C with exit code 130.
     """
     quiet_third_party()
+    configure_logging()
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--params", default="params.yaml", help="composed experiment config")
     parser.add_argument("--root", default=".", help="project (or job) root holding data/")
@@ -46,9 +55,9 @@ def run_stage(step: Step, description: str, with_iteration: bool = False) -> Non
         else:
             step(params, root)
     except IppalError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        logger.error("%s", exc)
         sys.exit(2)
     except KeyboardInterrupt:
-        print("interrupted: nothing was written; run the stage again to redo it", file=sys.stderr)
+        logger.error("interrupted: nothing was written; run the stage again to redo it")
         sys.exit(130)
-    print(f"{description}: done in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+    logger.info("%s: done in %.1f s", description, time.perf_counter() - started)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +33,8 @@ from ippal.pipeline.common import evaluate_checkpoint, inference_config, network
 from ippal.pipeline.layout import Layout
 from ippal.report.curves import area_under_curve, curve_figure_png
 from ippal.tracking.runs import tracked_step
+
+logger = logging.getLogger(__name__)
 
 CURVE_KEYS = ("miou", "accuracy", "f1", "ece")
 
@@ -62,7 +65,7 @@ def run(params: DictConfig, root: Path) -> dict:
         metrics = evaluate_checkpoint(checkpoint, test, inference, ignore, cfg.ece_bins, seed=seed)
         labelled = 0 if k == 0 else int(checkpoint.meta["train_images"])
         rows.append({"iteration": k, "labelled_images": labelled, **metrics})
-        print(
+        logger.info(
             f"evaluate model {k:2d} ({labelled:4d} labelled images): mIoU {metrics['miou']:.3f}  "
             f"accuracy {metrics['accuracy']:.3f}  F1 {metrics['f1']:.3f}  ECE {metrics['ece']:.3f}"
         )

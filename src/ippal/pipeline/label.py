@@ -6,6 +6,7 @@ re-training i reads one folder.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -21,6 +22,8 @@ from ippal.pipeline.layout import Layout
 from ippal.tracking.runs import tracked_step
 from ippal.uav.camera import Camera, CameraConfig
 from ippal.world.world import World
+
+logger = logging.getLogger(__name__)
 
 
 def run(params: DictConfig, root: Path, iteration: int) -> dict:
@@ -46,5 +49,5 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         cumulative.save(layout.labelled(iteration))
         if run_handle is not None:
             run_handle.log_metrics({"new_images": len(new), "labelled_images": len(cumulative)}, step=iteration)
-    print(f"label {iteration}: {len(new)} new images ({cfg.mode}), {len(cumulative)} labelled in all")
+    logger.info(f"label {iteration}: {len(new)} new images ({cfg.mode}), {len(cumulative)} labelled in all")
     return {"new": len(new), "total": len(cumulative)}

@@ -13,6 +13,7 @@ prior), declared as DVC plots.
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -42,6 +43,8 @@ from ippal.tracking.runs import tracked_step
 from ippal.uav.camera import Camera, CameraConfig
 from ippal.uav.flight import DynamicsConfig
 from ippal.world.world import World
+
+logger = logging.getLogger(__name__)
 
 BATCH = 32
 
@@ -205,7 +208,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
                 {**{k: v for k, v in metrics.items() if isinstance(v, (int, float))}, **timing}, step=iteration
             )
             run_handle.log_artifacts(layout.mission_pictures(iteration), "pictures")
-    print(
+    logger.info(
         f"mission {iteration}: {metrics['images']} images, {metrics['flight_time_s']:.0f} of "
         f"{mission_cfg.budget_s:.0f} s, path {metrics['path_length_m']:.0f} m, planning median "
         f"{timing['plan_ms_median']:.2f} ms, max {timing['plan_ms_max']:.2f} ms; {log.stop_reason}"

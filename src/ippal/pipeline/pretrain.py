@@ -9,6 +9,7 @@ by a freshly initialised one for the target classes (as Cityscapes -> Potsdam in
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -34,6 +35,8 @@ from ippal.pipeline.layout import Layout
 from ippal.tracking.runs import tracked_step
 from ippal.world.classes import ClassSet
 
+logger = logging.getLogger(__name__)
+
 
 def run(params: DictConfig, root: Path) -> dict:
     set_threads()
@@ -50,7 +53,7 @@ def run(params: DictConfig, root: Path) -> dict:
     checkpoint = new_checkpoint(spec, source_classes.names, seed)
     step_params = {"model": spec.to_dict(), "pretrain": OmegaConf.to_container(section(params, "pretrain"))}
     with tracked_step(params, root, "pretrain", step_params) as (tracker, run):
-        logger = tracker.lightning_logger(run) if tracker and run else None
+        lightning_logger = tracker.lightning_logger(run) if tracker and run else None
         result = fit(
             checkpoint,
             train_set,
@@ -59,7 +62,7 @@ def run(params: DictConfig, root: Path) -> dict:
             source_classes.ignore_index,
             seed,
             dropout_rate(params),
-            logger,
+            lightning_logger,
             label="pretrain",
         )
         deterministic = InferenceConfig(method="deterministic")
@@ -92,7 +95,7 @@ def run(params: DictConfig, root: Path) -> dict:
             run.log_metrics({**_flat_scores(metrics), "seconds": result.seconds})
             if tracker.cfg.log_models:
                 run.log_artifacts(layout.model(0), "model")
-    print(_summary(metrics, result.seconds))
+    logger.info(_summary(metrics, result.seconds))
     return metrics
 
 

@@ -6,6 +6,7 @@ catastrophic forgetting), never from the previous iteration's model. Output ``da
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
@@ -20,6 +21,8 @@ from ippal.learning.training import fit
 from ippal.pipeline.common import dropout_rate, network_spec, set_threads, train_config
 from ippal.pipeline.layout import Layout
 from ippal.tracking.runs import tracked_step
+
+logger = logging.getLogger(__name__)
 
 
 def run(params: DictConfig, root: Path, iteration: int) -> dict:
@@ -38,9 +41,17 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         f"retrain@{iteration}",
         {"train": OmegaConf.to_container(section(params, "train")), "labelled_images": len(labelled)},
     ) as (tracker, run_handle):
-        logger = tracker.lightning_logger(run_handle) if tracker and run_handle else None
+        lightning_logger = tracker.lightning_logger(run_handle) if tracker and run_handle else None
         result = fit(
-            checkpoint, labelled, val, cfg, ignore, seed, dropout_rate(params), logger, label=f"retrain@{iteration}"
+            checkpoint,
+            labelled,
+            val,
+            cfg,
+            ignore,
+            seed,
+            dropout_rate(params),
+            lightning_logger,
+            label=f"retrain@{iteration}",
         )
         checkpoint.meta.update({"stage": f"retrain@{iteration}", "iteration": iteration})
         metrics = {"train_images": len(labelled), "steps": result.steps, "val": result.best}
@@ -55,7 +66,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
             )
             if tracker.cfg.log_models:
                 run_handle.log_artifact(layout.model(iteration + 1) / "model.pt", "model")
-    print(
+    logger.info(
         f"retrain {iteration}: {len(labelled)} images, {result.steps} steps, {result.seconds:.1f} s, "
         f"best val mIoU {result.best['miou']:.3f} at step {result.best['step']}"
     )

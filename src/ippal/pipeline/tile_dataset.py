@@ -11,6 +11,7 @@ Outputs (see :class:`~ippal.pipeline.layout.Layout`):
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -29,6 +30,8 @@ from ippal.uav.survey import Region, checkerboard, split_region, survey, whole
 from ippal.world.config import DatasetConfig
 from ippal.world.sources import build_worlds
 from ippal.world.world import World
+
+logger = logging.getLogger(__name__)
 
 SET_NAMES = ("pretrain", "pretrain_val", "val", "test")
 
@@ -135,7 +138,7 @@ def run(params: DictConfig, root: Path) -> dict:
             write_png(
                 tmp / f"set_{name}.png", image_grid(image_set.images[:n], image_set.labels[:n], classes.colourise)
             )
-    print(_summary(manifest))
+    logger.info(_summary(manifest))
     return manifest
 
 

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
+import sys
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +23,12 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.atomic import atomic_write_bytes, atomic_write_text
-from ippal.core.errors import DataError
+from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import write_json
+from ippal.core.logs import configure_logging
 from ippal.report.curves import area_under_curve, curve_figure_png, images_to_reach
+
+logger = logging.getLogger("ippal.report.sweep")  # not __name__: run as __main__, it would not be under "ippal"
 
 KEYS = ("miou", "accuracy", "f1", "ece")
 
@@ -163,7 +168,7 @@ def write_report(sweep_dir: Path, params: DictConfig | None = None, title: str |
     write_json(sweep_dir / "report.json", summary)
     if params is not None and OmegaConf.select(params, "tracking.enabled", default=False):
         _log_report(params, sweep_dir, summary)
-    print(f"report: {sweep_dir / 'report.md'}")
+    logger.info("report: %s", sweep_dir / "report.md")
     return sweep_dir / "report.md"
 
 
@@ -192,7 +197,12 @@ def main() -> None:
     parser.add_argument("sweep_dir")
     parser.add_argument("--title", default=None)
     args = parser.parse_args()
-    write_report(Path(args.sweep_dir), title=args.title)
+    configure_logging()
+    try:
+        write_report(Path(args.sweep_dir), title=args.title)
+    except IppalError as exc:
+        logger.error("%s", exc)
+        sys.exit(2)
 
 
 if __name__ == "__main__":
