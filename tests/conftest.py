@@ -12,6 +12,9 @@ PROJECT_ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 os.environ.setdefault("DO_NOT_TRACK", "true")
 os.environ.setdefault("DVC_NO_ANALYTICS", "1")
+# No progress bars in test output, also in the stage scripts and sweeps the tests start
+# (ippal.core.progress; tests of the bars set IPPAL_PROGRESS themselves).
+os.environ["IPPAL_PROGRESS"] = "0"
 
 TINY_DATASET = [
     "dataset.world.synthetic.size_px=[320,320]",

@@ -12,7 +12,6 @@ from __future__ import annotations
 import copy
 import logging
 import os
-import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from ippal.core.errors import IppalError
 from ippal.core.imageset import ImageSet
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import Checkpoint
+from ippal.learning.progress import training_progress
 
 
 class TrainingDiverged(IppalError):
@@ -288,11 +288,11 @@ def fit(
             devices=cfg.devices,
             precision=cfg.precision,
             logger=logger if logger is not None else False,
-            callbacks=callbacks,
+            callbacks=[*callbacks, training_progress(label)],
             enable_checkpointing=False,
             enable_model_summary=False,
             num_sanity_val_steps=0,
-            enable_progress_bar=sys.stderr.isatty(),
+            enable_progress_bar=True,  # drawn or logged by training_progress (ippal.core.progress decides)
             log_every_n_steps=max(1, min(10, len(train_loader))),
             deterministic=True,
             max_epochs=-1,

@@ -6,14 +6,15 @@ With a continuous sensor stream, images between waypoints are mapped but not kep
 
 from __future__ import annotations
 
+import logging
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ippal.core.errors import IppalError
+from ippal.core.progress import Progress
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
@@ -21,6 +22,8 @@ from ippal.planning.base import MissionContext, Planner, PlannerState
 from ippal.uav.camera import Camera
 from ippal.uav.flight import flight_time
 from ippal.world.world import World
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -73,13 +76,49 @@ def fly(
     sensor_rate_hz: float = 0.0,
     label: str = "mission",
 ) -> FlightLog:
-    """Fly one mission; fuses into ``tmap`` in place and returns the log."""
+    """Fly one mission; fuses into ``tmap`` in place and returns the log.
+
+    Progress (:mod:`ippal.core.progress`): a bar over the flight-time budget (seconds flown of
+    ``cfg.budget_s``, images collected) and a log line every minute, labelled ``label``.
+    """
+
+    def line(done: float, total: float, postfix: dict) -> str:
+        return f"{label}: {done:.0f} of {total:.0f} s flown, {postfix.get('images', 0)} images"
+
+    with Progress(cfg.budget_s, label, logger, unit="s", line=line) as progress:
+        return _fly(
+            world,
+            camera,
+            context,
+            planner,
+            perception,
+            tmap,
+            cfg,
+            score_name,
+            unobserved_prior,
+            sensor_rate_hz,
+            progress,
+        )
+
+
+def _fly(
+    world: World,
+    camera: Camera,
+    context: MissionContext,
+    planner: Planner,
+    perception: Perception,
+    tmap: TerrainMap,
+    cfg: MissionConfig,
+    score_name: str,
+    unobserved_prior: float,
+    sensor_rate_hz: float,
+    progress: Progress,
+) -> FlightLog:
     log = FlightLog()
     pose = start_pose(cfg, camera, world)
     budget = cfg.budget_s
     footprint = camera.footprint_size_m()
     planner.reset(context)
-    tty = sys.stderr.isatty()
     while True:
         budget -= cfg.capture_time_s
         image, _, used = camera.capture(world, pose)
@@ -91,13 +130,7 @@ def fly(
         log.poses.append(used)
         log.images.append(image)
         log.budget_left_s.append(budget)
-        if tty:
-            print(
-                f"\r{label}: {len(log.poses):4d} images, {budget:7.1f} s of {cfg.budget_s:.0f} s left",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
+        progress.update(cfg.budget_s - budget, images=len(log.poses))
         if len(log.poses) >= cfg.max_images:
             log.stop_reason = f"max_images ({cfg.max_images}) reached"
             break
@@ -133,8 +166,6 @@ def fly(
         if budget < cfg.capture_time_s:
             log.stop_reason = "budget spent"
             break
-    if tty:
-        print(file=sys.stderr)
     return log
 
 

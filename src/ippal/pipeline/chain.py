@@ -3,6 +3,7 @@ sweep runner executes it in-process, one job folder per configuration."""
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -12,6 +13,9 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from ippal.config.params import section
+from ippal.core.progress import Progress
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -35,12 +39,21 @@ def steps(params: DictConfig) -> Iterator[Step]:
     yield Step("evaluate", evaluate.run)
 
 
-def run_chain(params: DictConfig, root: Path, log: Callable[[str], None] = print) -> dict[str, float]:
+def step_progress(total: int, desc: str) -> Progress:
+    """A bar over the steps of a chain or sweep job (no periodic lines: every step logs its own)."""
+    return Progress(total, desc, logger, unit="steps", every_s=None, leave=True)
+
+
+def run_chain(params: DictConfig, root: Path, log: Callable[[str], None] = logger.info) -> dict[str, float]:
     """Run all steps in ``root``; returns seconds per stage."""
     seconds: dict[str, float] = {}
-    for step in steps(params):
-        started = time.perf_counter()
-        step.run(params, root)
-        seconds[step.stage] = time.perf_counter() - started
-        log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    todo = list(steps(params))
+    with step_progress(len(todo), root.name) as progress:
+        for done, step in enumerate(todo):
+            progress.update(done, stage=step.stage)
+            started = time.perf_counter()
+            step.run(params, root)
+            seconds[step.stage] = time.perf_counter() - started
+            log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+        progress.update(len(todo), stage="done")
     return seconds

@@ -13,6 +13,7 @@ import contextlib
 import fcntl
 import hashlib
 import json
+import logging
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -21,8 +22,11 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import write_json
-from ippal.pipeline.chain import Step, steps
+from ippal.core.progress import Progress
+from ippal.pipeline.chain import Step, step_progress, steps
 from ippal.pipeline.layout import Layout
+
+logger = logging.getLogger(__name__)
 
 SHARED_STAGES = {
     "tile_dataset": ("dataset", "uav.camera"),
@@ -59,12 +63,20 @@ def _link(source: Path, target: Path) -> None:
     os.symlink(source.resolve(), target)
 
 
-def prepare_shared(params: DictConfig, job_root: Path, shared_root: Path, log: Callable[[str], None]) -> list[str]:
+def prepare_shared(
+    params: DictConfig,
+    job_root: Path,
+    shared_root: Path,
+    log: Callable[[str], None] = logger.info,
+    progress: Progress | None = None,
+) -> list[str]:
     """Compute (or reuse) the shared stages and link their outputs into ``job_root``; their names."""
     done = []
     for step in steps(params):
         if step.stage not in SHARED_STAGES:
             continue
+        if progress is not None:
+            progress.update(len(done), stage=step.stage)
         folder = shared_root / f"{step.stage}-{shared_key(params, step.stage)}"
         shared = Layout(folder)
         with _locked(shared_root / f".{folder.name}.lock"):
@@ -86,20 +98,28 @@ def prepare_shared(params: DictConfig, job_root: Path, shared_root: Path, log: C
 
 
 def run_job(
-    params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = print
+    params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = logger.info
 ) -> dict[str, float]:
-    """Run the experiment ``params`` in ``job_root``; returns seconds per step."""
+    """Run the experiment ``params`` in ``job_root``; returns seconds per step.
+
+    Progress: a bar over the job's steps (shared ones included) labelled with the job folder's name,
+    and a log line per step (the step's own summary and ``[stage] X s``).
+    """
     job_root.mkdir(parents=True, exist_ok=True)
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
-    skipped = prepare_shared(params, job_root, shared_root, log) if shared_root is not None else []
+    todo = list(steps(params))
     seconds: dict[str, float] = {}
-    step: Step
-    for step in steps(params):
-        if step.stage in skipped:
-            continue
-        started = time.perf_counter()
-        step.run(params, job_root)
-        seconds[step.stage] = time.perf_counter() - started
-        log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    with step_progress(len(todo), job_root.name) as progress:
+        skipped = prepare_shared(params, job_root, shared_root, log, progress) if shared_root is not None else []
+        step: Step
+        for done, step in enumerate(todo):
+            if step.stage in skipped:
+                continue
+            progress.update(done, stage=step.stage)
+            started = time.perf_counter()
+            step.run(params, job_root)
+            seconds[step.stage] = time.perf_counter() - started
+            log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+        progress.update(len(todo), stage="done")
     write_json(job_root / "job.json", {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
     return seconds
