@@ -27,3 +27,22 @@ hydra:
       _target_: ippal.sweep.SweepCallback
       tracking: ${sweep.tracking}
       port: ${sweep.port}
+  # Job output: ippal's messages (level $IPPAL_LOG_LEVEL, default INFO, set by the job) and other
+  # libraries' warnings, on the console (stderr; #N is the job number of Hydra's "#N : overrides"
+  # launch lines) and in <job folder>/sweep.log.
+  job_logging:
+    formatters:
+      console:
+        (): ippal.core.logs.ConsoleFormatter   # "warning: ", "error: " before other levels' messages
+        fmt: "[%(asctime)s #${oc.select:hydra.job.num,0}] %(levelprefix)s%(message)s"
+        datefmt: "%H:%M:%S"
+      file:
+        format: "[%(asctime)s][%(name)s][%(levelname)s] %(message)s"
+    handlers:
+      console:
+        formatter: console
+        stream: ext://sys.stderr
+      file:
+        formatter: file
+    root:
+      level: WARNING

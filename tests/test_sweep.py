@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -40,7 +41,22 @@ def parallel_sweep(project_root, tmp_path_factory):
         "sweep.name=pair",
     )
     assert result.returncode == 0, result.stderr[-4000:]
+    (cwd / "console.txt").write_text(result.stderr)
     return cwd
+
+
+def test_jobs_log_to_the_console_and_their_log_file(parallel_sweep):
+    """ippal's INFO lines reach the console (prefixed with time and job number) and <job>/sweep.log."""
+    console = (parallel_sweep / "console.txt").read_text()
+    for n in range(4):
+        assert re.search(rf"^\[\d\d:\d\d:\d\d #{n}\] mission 1: \d+ images, ", console, re.M), n
+        assert re.search(rf"^\[\d\d:\d\d:\d\d #{n}\] \[evaluate\] \d+\.\d s$", console, re.M), n
+    assert "Creating initial MLflow database tables" not in console, "third-party INFO stays out"
+    job = parallel_sweep / "sweeps" / "pair" / "2-global_random-bald_mc-synthetic-s0"
+    log = (job / "sweep.log").read_text()
+    assert "[ippal.pipeline.mission][INFO] mission 0: " in log and "[ippal.pipeline.jobs][INFO] [evaluate]" in log
+    assert "[ippal.pipeline.retrain][INFO] retrain 1: " in log
+    assert not [line for line in log.splitlines() if "][INFO]" in line and "][ippal." not in line]
 
 
 def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_sweep):

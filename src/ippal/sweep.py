@@ -17,6 +17,7 @@ comparison report (:mod:`ippal.report.sweep`).
 from __future__ import annotations
 
 import atexit
+import logging
 import os
 import socket
 import subprocess
@@ -33,7 +34,9 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ippal.config.compose import find_project_root
 from ippal.config.resolvers import register_resolvers
+from ippal.core.progress import PROGRESS_ENV
 
+logger = logging.getLogger("ippal.sweep")  # not __name__: run as __main__, it would not be under "ippal"
 register_resolvers()
 CONF_DIR = str((find_project_root() / "conf") if "IPPAL_CONF" not in os.environ else Path(os.environ["IPPAL_CONF"]))
 SERVER_ENV = "IPPAL_SWEEP_TRACKING_URI"
@@ -59,6 +62,14 @@ def experiment_params(cfg: DictConfig) -> DictConfig:
     return params
 
 
+def _sequential_launcher() -> bool:
+    """Whether the jobs run one after another in this process (Hydra's basic launcher)."""
+    if not HydraConfig.initialized():
+        return True
+    target = str(OmegaConf.select(HydraConfig.get(), "launcher._target_", default="") or "")
+    return target.endswith("BasicLauncher")
+
+
 def _original_cwd() -> Path:
     return Path(hydra.utils.get_original_cwd()) if HydraConfig.initialized() else Path.cwd()
 
@@ -71,17 +82,22 @@ def _resolve_dir(path: str) -> Path:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
 def main(cfg: DictConfig) -> float:
     from ippal.core.errors import IppalError
+    from ippal.core.logs import set_levels
     from ippal.pipeline.jobs import run_job
 
     os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    set_levels()  # Hydra configured the handlers (hydra.job_logging in conf/sweep.yaml)
+    if not _sequential_launcher():
+        # Parallel jobs share one terminal: their bars would overwrite each other. Log lines only.
+        os.environ.setdefault(PROGRESS_ENV, "0")
     job_dir = Path(HydraConfig.get().runtime.output_dir)
     if os.environ.get(SETUP_ERROR_ENV):
         raise IppalError(f"the sweep's MLflow set-up failed, no job runs: {os.environ[SETUP_ERROR_ENV]}")
     params = experiment_params(cfg)
     try:
-        run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), log=lambda m: print(f"{job_dir.name}: {m}"))
+        run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir))
     except IppalError as exc:
-        print(f"error in job {job_dir.name}: {exc}", file=sys.stderr)
+        logger.error("job %s failed: %s", job_dir.name, exc)
         raise
     summary = (job_dir / "metrics" / "summary.json").read_text()
     import json
@@ -106,6 +122,9 @@ class SweepCallback(Callback):
         return state
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        from ippal.core.logs import set_levels
+
+        set_levels()  # MLflow's database set-up below logs at INFO through its own handler
         os.environ.pop(SETUP_ERROR_ENV, None)
         try:
             self._prepare_tracking(config)

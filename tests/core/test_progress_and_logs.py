@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import logging
+import re
 import sys
 import time
 
@@ -139,3 +140,11 @@ def test_configure_logging_format_and_levels(restore_logging, capsys, monkeypatc
     logs.configure_logging("WARNING")
     logging.getLogger("ippal.pipeline.mission").info("mission 4")
     assert capsys.readouterr().err == ""
+
+
+def test_console_formatter_places_the_level_prefix_inside_a_format():
+    """Sweep jobs (conf/sweep.yaml) put the time and job number before the level prefix."""
+    formatter = logs.ConsoleFormatter("[%(asctime)s #3] %(levelprefix)s%(message)s", "%H:%M")
+    for level, prefix in ((logging.INFO, ""), (logging.WARNING, "warning: "), (logging.ERROR, "error: ")):
+        record = logging.LogRecord("ippal.x", level, __file__, 1, "job %s failed", ("a",), None)
+        assert re.fullmatch(rf"\[\d\d:\d\d #3\] {prefix}job a failed", formatter.format(record))

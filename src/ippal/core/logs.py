@@ -32,15 +32,23 @@ log = logging.getLogger(__name__)
 
 
 class ConsoleFormatter(logging.Formatter):
-    """INFO records as bare messages, others prefixed with their level (DEBUG also with the logger)."""
+    """INFO records as bare messages, others prefixed with their level (DEBUG also with the logger).
+
+    The prefix is the record attribute ``levelprefix`` (``""``, ``"warning: "``, ...), so a format can
+    place it: the default is ``%(levelprefix)s%(message)s``; sweep jobs add the time and job number.
+    """
+
+    def __init__(self, fmt: str = "%(levelprefix)s%(message)s", datefmt: str | None = None) -> None:
+        super().__init__(fmt, datefmt)
 
     def format(self, record: logging.LogRecord) -> str:
-        message = super().format(record)
         if record.levelno == logging.INFO:
-            return message
-        if record.levelno < logging.INFO:
-            return f"debug: {record.name}: {message}"
-        return f"{record.levelname.lower()}: {message}"
+            record.levelprefix = ""
+        elif record.levelno < logging.INFO:
+            record.levelprefix = f"debug: {record.name}: "
+        else:
+            record.levelprefix = f"{record.levelname.lower()}: "
+        return super().format(record)
 
 
 def resolve_level(level: int | str | None = None) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import json
 import logging
@@ -46,10 +47,16 @@ def _outputs(layout: Layout, stage: str) -> list[Path]:
 
 
 @contextlib.contextmanager
-def _locked(path: Path) -> Iterator[None]:
+def _locked(path: Path, on_wait: Callable[[], None] | None = None) -> Iterator[None]:
+    """Hold an exclusive lock on ``path``; ``on_wait()`` is called first if another process holds it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if on_wait is not None:
+                on_wait()
+            fcntl.flock(handle, fcntl.LOCK_EX)
         try:
             yield
         finally:
@@ -79,7 +86,9 @@ def prepare_shared(
             progress.update(len(done), stage=step.stage)
         folder = shared_root / f"{step.stage}-{shared_key(params, step.stage)}"
         shared = Layout(folder)
-        with _locked(shared_root / f".{folder.name}.lock"):
+        # Waiting for another job's pre-training can take as long as pre-training: say so in the log.
+        waiting = functools.partial(log, f"[{step.stage}] waiting for another job computing it in {folder}")
+        with _locked(shared_root / f".{folder.name}.lock", waiting):
             marker = folder / "complete.json"
             if not marker.exists():
                 if step.stage == "pretrain":  # pretraining reads the sets: link them first
