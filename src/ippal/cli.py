@@ -10,7 +10,7 @@ from pathlib import Path
 from ippal.core.errors import IppalError
 from ippal.core.logs import configure_logging
 
-logger = logging.getLogger(__name__)
+logger = logging.getLogger("ippal.cli")  # not __name__: run as __main__, it would not be under "ippal"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -118,3 +118,13 @@ def test_stage_logs_its_summary_at_info_and_obeys_the_level(project_root, tmp_pa
     assert re.fullmatch(r"tile_dataset: done in \d+\.\d s", lines[-1]), lines
     quiet = run(tmp_path, *args, env={"IPPAL_LOG_LEVEL": "WARNING"})
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+
+
+def test_compose_cli_output_on_stdout_messages_on_stderr(project_root, tmp_path):
+    out = tmp_path / "p.yaml"
+    wrote = run(project_root, "-m", "ippal.cli", "compose", "seed=3", "--output", str(out))
+    assert wrote.returncode == 0 and wrote.stdout == ""
+    assert wrote.stderr == f"wrote {out}\n" and "seed: 3\n" in out.read_text()
+    shown = run(project_root, "-m", "ippal.cli", "compose", "--print", "seed=3")
+    assert shown.returncode == 0 and shown.stderr == ""
+    assert shown.stdout == out.read_text()
