@@ -9,9 +9,9 @@ of the same dataset and pre-training configuration (:mod:`ippal.pipeline.jobs`).
     python -m ippal.sweep -m experiment=paper_potsdam hydra/launcher=submitit_slurm
 
 MLflow: before the jobs fan out, :class:`SweepCallback` creates the study's experiment and database
-(so parallel jobs never race on SQLite's first-use migrations) or, with ``sweep.tracking: server``,
-starts ``mlflow server`` on 127.0.0.1 that every job writes through. After the sweep it writes the
-comparison report (:mod:`ippal.report.sweep`).
+(under the database's file lock, :mod:`ippal.tracking.store`) or, with ``sweep.tracking: server``,
+starts ``mlflow server`` on 127.0.0.1 that every job writes through. Each job ends its parent run
+with the job's status. After the sweep it writes the comparison report (:mod:`ippal.report.sweep`).
 """
 
 from __future__ import annotations
@@ -122,6 +122,8 @@ class SweepCallback(Callback):
         tracking = from_config(TrackingConfig, params.tracking, "tracking")
         if not tracking.enabled:
             return
+        from ippal.tracking.store import ensure_experiment, open_client
+
         root = _original_cwd()
         backend = tracking.resolved_uri(root)
         if self.tracking == "server":
@@ -135,6 +137,7 @@ class SweepCallback(Callback):
                     f"sweep.port={self.port}: 127.0.0.1:{self.port} is already in use (another MLflow server, "
                     "perhaps of an interrupted sweep?); stop it or choose another sweep.port"
                 )
+            open_client(backend, "tracking.uri")  # create and migrate the database (locked) before the server
             artifacts = root / "mlartifacts"
             self.server = subprocess.Popen(
                 [
@@ -162,12 +165,10 @@ class SweepCallback(Callback):
             _wait_for(uri + "/health", 90.0)
             os.environ[SERVER_ENV] = uri
             backend = uri
-        from mlflow.tracking import MlflowClient
-
-        client = MlflowClient(backend)  # creates and migrates the database once, before any job starts
-        if client.get_experiment_by_name(tracking.experiment) is None:
-            artifact = (root / "mlartifacts").resolve().as_uri() if backend.startswith("sqlite") else None
-            client.create_experiment(tracking.experiment, artifact_location=artifact)
+        # The database is created and migrated once, under its file lock, before any job starts; an
+        # http(s) server is probed here, so an unreachable one stops the sweep before any job runs.
+        artifact = (root / "mlartifacts").resolve().as_uri() if backend.startswith("sqlite") else None
+        ensure_experiment(open_client(backend, "tracking.uri"), tracking.experiment, artifact)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         try:

@@ -6,6 +6,10 @@ configuration (everything but the tracking settings): one parent per configurati
 stages and by re-runs. Child runs are named after the stage (``pretrain``, ``mission@3``); a child
 left RUNNING by a killed stage is marked KILLED when the stage runs again.
 
+The parent is RUNNING until its results are in: ``evaluate`` ends it FINISHED (a sweep job ends it
+with the job's status, :func:`end_experiment`); a failing step marks it FAILED, and the next step of
+that configuration sets it RUNNING again.
+
 DVC's ``metrics/`` and ``plots/`` files are the record of truth (DVC skips cached stages); MLflow
 mirrors them and carries the pictures.
 """
@@ -15,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import logging
 import os
 import subprocess
 from collections.abc import Iterator, Mapping
@@ -25,6 +30,9 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.tracking.config import TrackingConfig
+from ippal.tracking.store import ensure_experiment, open_client, ui_link
+
+log = logging.getLogger(__name__)
 
 EXPERIMENT_KEY = "ippal.experiment_key"
 STEP_TAG = "ippal.step"
@@ -119,29 +127,19 @@ class Tracker:
     def __init__(self, cfg: TrackingConfig, params: DictConfig, root: Path) -> None:
         os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
         os.environ.setdefault("DO_NOT_TRACK", "true")
-        from mlflow.tracking import MlflowClient
-
         self.cfg = cfg
         self.params = params
         self.root = root
         self.uri = cfg.resolved_uri(root)
-        self.client = MlflowClient(tracking_uri=self.uri)
+        # A SQLite database is created under a file lock; a server is probed before any work.
+        self.client = open_client(self.uri, "tracking.uri")
         self.experiment_id = self._experiment()
         self.key = experiment_key(params)
         self.parent_id = self._parent()
 
     def _experiment(self) -> str:
-        exp = self.client.get_experiment_by_name(self.cfg.experiment)
-        if exp is not None:
-            return exp.experiment_id
         artifacts = (self.root / "mlartifacts").resolve().as_uri() if self.uri.startswith("sqlite") else None
-        try:
-            return self.client.create_experiment(self.cfg.experiment, artifact_location=artifacts)
-        except Exception:  # created concurrently by another process
-            exp = self.client.get_experiment_by_name(self.cfg.experiment)
-            if exp is None:
-                raise
-            return exp.experiment_id
+        return ensure_experiment(self.client, self.cfg.experiment, artifacts)
 
     def _parent(self) -> str:
         runs = self.client.search_runs(
@@ -177,6 +175,8 @@ class Tracker:
         )
         for run in stale:
             self.client.set_terminated(run.info.run_id, "KILLED")
+        if self.client.get_run(self.parent_id).info.status in ("FAILED", "KILLED"):
+            self.client.update_run(self.parent_id, status="RUNNING")  # a failed experiment is retried
         tags = {
             "mlflow.parentRunId": self.parent_id,
             STEP_TAG: name,
@@ -190,10 +190,20 @@ class Tracker:
             handle.log_params(flatten(params))
         try:
             yield handle
-        except BaseException:
-            self.client.set_terminated(run.info.run_id, "FAILED")
+        except BaseException as exc:
+            status = "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
+            self.client.set_terminated(run.info.run_id, status)
+            self.client.set_terminated(self.parent_id, status)
             raise
         self.client.set_terminated(run.info.run_id, "FINISHED")
+
+    def end_parent(self, status: str = "FINISHED") -> None:
+        """End the parent run: FINISHED when its results are logged, FAILED / KILLED when a job stopped."""
+        self.client.set_terminated(self.parent_id, status)
+
+    def link(self) -> str:
+        """The MLflow UI address of the parent run (model-training view)."""
+        return ui_link(self.uri, self.experiment_id, self.parent_id)
 
     def lightning_logger(self, handle: RunHandle):
         """A Lightning MLFlowLogger writing into ``handle``'s run (metric curves of a fit)."""
@@ -207,17 +217,49 @@ class Tracker:
         return RunHandle(self.client, self.parent_id, self.parent_id, self.experiment_id)
 
 
-@contextlib.contextmanager
-def tracked_step(
-    params: DictConfig, root: Path, name: str, step_params: Mapping[str, Any] | None = None
-) -> Iterator[tuple[Tracker | None, RunHandle | None]]:
-    """``(tracker, run)`` for a step, or ``(None, None)`` when ``tracking.enabled`` is false."""
+def tracker_for(params: DictConfig, root: Path) -> Tracker | None:
+    """The configuration's tracker (its parent run found or created), None when tracking is off.
+
+    Creating it opens the store: an unreachable server or a broken database stops here, before the
+    step's work.
+    """
     from ippal.config.schema import from_config
 
     cfg = from_config(TrackingConfig, OmegaConf.select(params, "tracking", default={}), "tracking")
-    if not cfg.enabled:
+    return Tracker(cfg, params, root) if cfg.enabled else None
+
+
+@contextlib.contextmanager
+def tracked_step(
+    params: DictConfig,
+    root: Path,
+    name: str,
+    step_params: Mapping[str, Any] | None = None,
+    tracker: Tracker | None = None,
+) -> Iterator[tuple[Tracker | None, RunHandle | None]]:
+    """``(tracker, run)`` for a step, or ``(None, None)`` when ``tracking.enabled`` is false.
+
+    ``tracker``: one opened earlier with :func:`tracker_for` (to fail fast before the work).
+    """
+    tracker = tracker or tracker_for(params, root)
+    if tracker is None:
         yield None, None
         return
-    tracker = Tracker(cfg, params, root)
     with tracker.step(name, step_params) as handle:
         yield tracker, handle
+
+
+def end_experiment(params: DictConfig, root: Path, status: str) -> None:
+    """End the configuration's parent run with ``status`` (a sweep job's outcome); no-op when off.
+
+    On a failure path (``status`` not FINISHED) a tracking error is logged, not raised, so that it
+    does not hide the job's own error.
+    """
+    try:
+        tracker = tracker_for(params, root)
+        if tracker is not None:
+            tracker.end_parent(status)
+    except Exception as exc:
+        if status == "FINISHED":
+            raise
+        log.warning("could not mark the MLflow parent run %s: %s", status, exc)
