@@ -88,18 +88,32 @@ def prepare_shared(params: DictConfig, job_root: Path, shared_root: Path, log: C
 def run_job(
     params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = print
 ) -> dict[str, float]:
-    """Run the experiment ``params`` in ``job_root``; returns seconds per step."""
+    """Run the experiment ``params`` in ``job_root``; returns seconds per step.
+
+    The job's MLflow parent run ends FINISHED when every step succeeded, FAILED when one raised
+    (KILLED on Ctrl-C), so that a sweep leaves no parent RUNNING.
+    """
+    from ippal.tracking.runs import end_experiment
+
     job_root.mkdir(parents=True, exist_ok=True)
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
-    skipped = prepare_shared(params, job_root, shared_root, log) if shared_root is not None else []
     seconds: dict[str, float] = {}
     step: Step
-    for step in steps(params):
-        if step.stage in skipped:
-            continue
-        started = time.perf_counter()
-        step.run(params, job_root)
-        seconds[step.stage] = time.perf_counter() - started
-        log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    try:
+        skipped = prepare_shared(params, job_root, shared_root, log) if shared_root is not None else []
+        for step in steps(params):
+            if step.stage in skipped:
+                continue
+            started = time.perf_counter()
+            step.run(params, job_root)
+            seconds[step.stage] = time.perf_counter() - started
+            log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    except KeyboardInterrupt:
+        end_experiment(params, job_root, "KILLED")
+        raise
+    except Exception:
+        end_experiment(params, job_root, "FAILED")
+        raise
+    end_experiment(params, job_root, "FINISHED")
     write_json(job_root / "job.json", {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
     return seconds

@@ -1,0 +1,69 @@
+"""A sweep job ends its MLflow parent run with the job's outcome (before: left RUNNING for ever)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+from omegaconf import OmegaConf
+
+from ippal.core.errors import IppalError
+from ippal.pipeline import jobs
+from ippal.pipeline.chain import Step
+from ippal.tracking.runs import tracked_step
+
+
+def job_params(tmp_path: Path) -> OmegaConf:
+    return OmegaConf.create(
+        {
+            "seed": 0,
+            "planner": {"name": "coverage"},
+            "tracking": {"enabled": True, "uri": f"sqlite:///{tmp_path / 'mlflow.db'}", "experiment": "jobs"},
+        }
+    )
+
+
+def _tracked(name: str, fail: bool = False):
+    def run(params, root):
+        with tracked_step(params, root, name):
+            if fail:
+                raise IppalError(f"{name} failed")
+
+    return Step(name, run)
+
+
+def _parent_status(tmp_path: Path) -> str:
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("jobs").experiment_id], "tags.`ippal.step` = 'experiment'")
+    assert len(runs) == 1
+    return runs[0].info.status
+
+
+@pytest.mark.parametrize(
+    ("chain", "status"),
+    [
+        (["pretrain", "mission@0"], "FINISHED"),
+        (["pretrain", "mission@0!"], "FAILED"),
+    ],
+)
+def test_a_job_ends_its_parent_run_with_its_status(tmp_path, monkeypatch, chain, status):
+    steps = [_tracked(name.rstrip("!"), fail=name.endswith("!")) for name in chain]
+    monkeypatch.setattr(jobs, "steps", lambda params: iter(steps))
+    params = job_params(tmp_path)
+    if status == "FAILED":
+        with pytest.raises(IppalError):
+            jobs.run_job(params, tmp_path / "job")
+    else:
+        jobs.run_job(params, tmp_path / "job")
+    assert _parent_status(tmp_path) == status
+
+
+def test_a_job_failing_before_any_tracked_step_still_records_its_failure(tmp_path, monkeypatch):
+    def broken(params, root):
+        raise IppalError("the dataset folder is missing")
+
+    monkeypatch.setattr(jobs, "steps", lambda params: iter([Step("tile_dataset", broken)]))
+    with pytest.raises(IppalError):
+        jobs.run_job(job_params(tmp_path), tmp_path / "job")
+    assert _parent_status(tmp_path) == "FAILED"
