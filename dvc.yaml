@@ -113,6 +113,7 @@ stages:
       - num_missions
       - inference
       - evaluation
+      - tracking
     metrics:
       - metrics/summary.json:
           cache: false
@@ -125,17 +126,17 @@ stages:
           cache: false
       - plots/active_learning.png:
           cache: false
+      - plots/per_class_iou.png:
+          cache: false
+      # "The results reached this working copy's MLflow": git-ignored and uncached, so absent in a
+      # fresh clone, where evaluate then runs and logs the parent run's test metrics. persist keeps
+      # evaluate out of DVC's run-cache, which would restore the file without logging anything.
+      - data/tracking/evaluate.json:
+          cache: false
+          persist: true
 
-# What `dvc plots show` draws (the PNGs render offline; the CSV plots use Vega from a CDN).
+# What `dvc plots show` draws: images only, so that the page renders offline (DVC's CSV plots
+# load Vega from a CDN). The CSVs stay outputs for your own tools.
 plots:
   - plots/active_learning.png
-  - Active learning on the test set:
-      template: linear
-      x: labelled_images
-      y:
-        plots/active_learning.csv: [miou, accuracy, f1]
-  - Per-class IoU:
-      template: linear
-      x: labelled_images
-      y:
-        plots/per_class_iou.csv: [impervious, building, low_vegetation, tree, car, clutter]
+  - plots/per_class_iou.png

@@ -5,15 +5,23 @@ Outputs (small, kept in git for ``dvc metrics show`` / ``dvc exp show`` / ``dvc 
 * ``metrics/summary.json``: final and pre-trained test metrics, labelled images, area under the curve;
 * ``metrics/evaluation.json``: every iteration with per-class IoU and F1;
 * ``plots/active_learning.csv`` and ``plots/active_learning.png``: mIoU, accuracy, F1 and ECE
-  against the number of labelled images; ``plots/per_class_iou.csv``.
+  against the number of labelled images; ``plots/per_class_iou.csv`` and ``.png``: IoU per class.
+  The PNGs are what ``dvc plots show`` draws (they render offline, unlike DVC's Vega plots).
 
 The test set is predicted with ``evaluation.inference`` (null: the experiment's ``inference``).
+
+MLflow: the parent run gets the test metrics per number of labelled images (``test/miou``, ...),
+the final ones (``final/miou``, ...), the area under the curves, the curve and the results files,
+and is ended FINISHED. ``data/tracking/evaluate.json`` (git-ignored, not in DVC's cache) records
+that this working copy's MLflow got them: a fresh clone lacks it, so ``dvc repro`` runs ``evaluate``
+there even though ``metrics/`` and ``plots/`` come from git, and the parent gets its results.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,8 +38,10 @@ from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import load_checkpoint
 from ippal.pipeline.common import evaluate_checkpoint, inference_config, network_spec, set_threads
 from ippal.pipeline.layout import Layout
-from ippal.report.curves import area_under_curve, curve_figure_png
-from ippal.tracking.runs import tracked_step
+from ippal.report.curves import area_under_curve, curve_figure_png, per_class_figure_png
+from ippal.tracking.runs import RunHandle, Tracker, experiment_key, tracked_step, tracker_for
+
+log = logging.getLogger(__name__)
 
 CURVE_KEYS = ("miou", "accuracy", "f1", "ece")
 
@@ -49,6 +59,7 @@ def run(params: DictConfig, root: Path) -> dict:
     set_threads()
     layout = Layout(root)
     cfg = from_config(EvaluationConfig, OmegaConf.select(params, "evaluation", default={}), "evaluation")
+    tracker = tracker_for(params, root)  # an unreachable tracking server stops the stage before the work
     inference = cfg.inference or inference_config(params)
     num_missions = int(section(params, "num_missions"))
     test = ImageSet.load(layout.set("test"), require_labels=True)
@@ -96,27 +107,59 @@ def run(params: DictConfig, root: Path) -> dict:
     title = _title(params)
     png = curve_figure_png({title: rows}, f"active learning: {title}")
     atomic_write_bytes(layout.plots / "active_learning.png", png)
-    with tracked_step(params, root, "evaluate") as (tracker, run_handle):
-        if run_handle is not None:
-            parent = tracker.parent()
-            for r in rows:
-                metrics = {f"test/{k}": r[k] for k in CURVE_KEYS}
-                metrics.update({f"test/iou/{c}": v for c, v in r["per_class_iou"].items()})
-                parent.log_metrics(metrics, step=r["labelled_images"])
-                run_handle.log_metrics(metrics, step=r["labelled_images"])
-            parent.log_metrics({f"final/{k}": v for k, v in summary["final"].items()})
-            parent.log_metrics({f"auc/{k}": v for k, v in summary["auc"].items()})
-            for path in (
-                layout.plots / "active_learning.png",
-                layout.metrics / "summary.json",
-                layout.metrics / "evaluation.json",
-            ):
-                parent.log_artifact(path, "results")
-            for k in range(num_missions):
-                pictures = layout.mission_pictures(k)
-                if pictures.is_dir():
-                    parent.log_artifacts(pictures, f"missions/mission_{k:02d}")
+    atomic_write_bytes(layout.plots / "per_class_iou.png", per_class_figure_png(rows, classes, f"test IoU: {title}"))
+    with tracked_step(params, root, "evaluate", tracker=tracker) as (tracker, run_handle):
+        if tracker is not None and run_handle is not None:
+            _log_results(tracker, run_handle, rows, summary, layout, num_missions)
+    if tracker is not None:
+        tracker.end_parent("FINISHED")
+        log.info("MLflow: parent run %s, in `mlflow ui`: %s", tracker.parent_id, tracker.link())
+    write_json(layout.tracking / "evaluate.json", tracking_record(params, tracker is not None))
     return summary
+
+
+def tracking_record(params: DictConfig, logged: bool) -> dict:
+    """What ``data/tracking/evaluate.json`` says: the results of this configuration reached MLflow.
+
+    Deterministic (no run ids, paths or times), so that ``dvc.lock`` stays the same in every clone.
+    """
+    return {
+        "mlflow": "logged" if logged else "tracking disabled",
+        "experiment": OmegaConf.select(params, "tracking.experiment", default=None),
+        "experiment_key": experiment_key(params),
+    }
+
+
+def _log_results(
+    tracker: Tracker, run_handle: RunHandle, rows: list[dict], summary: dict, layout: Layout, num_missions: int
+) -> None:
+    """The test metrics into the evaluate run and the parent (without repeating points it has)."""
+    parent = tracker.parent()
+    per_step: list[tuple[int, dict[str, float]]] = []
+    for r in rows:
+        metrics = {f"test/{k}": r[k] for k in CURVE_KEYS}
+        metrics.update({f"test/iou/{c}": v for c, v in r["per_class_iou"].items()})
+        per_step.append((r["labelled_images"], metrics))
+        run_handle.log_metrics(metrics, step=r["labelled_images"])
+    per_step.append((0, {f"final/{k}": v for k, v in summary["final"].items()}))
+    per_step.append((0, {f"auc/{k}": v for k, v in summary["auc"].items()}))
+    # A re-run of evaluate into the same parent (data/ deleted, say) must not double every point.
+    keys = {k for _, metrics in per_step for k in metrics}
+    seen = {(k, m.step, m.value) for k in keys for m in tracker.client.get_metric_history(parent.run_id, k)}
+    for step, metrics in per_step:
+        fresh = {k: v for k, v in metrics.items() if (k, step, float(v)) not in seen}
+        parent.log_metrics(fresh, step=step)
+    for path in (
+        layout.plots / "active_learning.png",
+        layout.plots / "per_class_iou.png",
+        layout.metrics / "summary.json",
+        layout.metrics / "evaluation.json",
+    ):
+        parent.log_artifact(path, "results")
+    for k in range(num_missions):
+        pictures = layout.mission_pictures(k)
+        if pictures.is_dir():
+            parent.log_artifacts(pictures, f"missions/mission_{k:02d}")
 
 
 def _title(params: DictConfig) -> str:

@@ -60,6 +60,11 @@ class Layout:
         return self.pictures / mission_name(index)
 
     @property
+    def tracking(self) -> Path:
+        """Records of what reached MLflow (``evaluate.json``); uncached DVC outputs, absent in a clone."""
+        return self.data / "tracking"
+
+    @property
     def metrics(self) -> Path:
         return self.root / "metrics"
 

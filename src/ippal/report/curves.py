@@ -47,6 +47,36 @@ def curve_figure_png(
     return buffer.getvalue()
 
 
+def per_class_figure_png(rows: Sequence[Mapping], classes: Sequence[str], title: str) -> bytes:
+    """PNG bytes of one panel: each class's test IoU against the number of labelled images.
+
+    Args:
+        rows: evaluation rows with ``labelled_images`` and ``per_class_iou`` (class name -> IoU; NaN
+            for a class absent from the test set, drawn as a gap).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
+    x = np.array([r["labelled_images"] for r in rows], float)
+    for name in classes:
+        y = np.array([r["per_class_iou"].get(name, np.nan) for r in rows], float)
+        ax.plot(x, y, marker="o", markersize=3, label=name)
+    ax.set_xlabel("labelled images")
+    ax.set_ylabel("test IoU")
+    ax.set_ylim(0.0, 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    ax.set_title(title)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", metadata={"Software": None})
+    plt.close(fig)
+    return buffer.getvalue()
+
+
 def area_under_curve(labelled: Sequence[float], values: Sequence[float]) -> float:
     """Trapezoidal area under a metric curve divided by the range of labelled images (a mean level)."""
     x = np.asarray(labelled, float)
