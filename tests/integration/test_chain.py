@@ -75,8 +75,38 @@ def test_repro_produces_metrics_and_plots(project):
     plots = dvc(["plots", "show", "-o", str(project / "plots_html")], project)
     assert plots.returncode == 0, plots.stderr
     html = (project / "plots_html" / "index.html").read_text()
-    assert "active_learning.png" in html and "path.png" in html
+    assert "active_learning.png" in html and "per_class_iou.png" in html and "path.png" in html
     assert dvc(["status"], project).stdout.strip().endswith("up to date.")
+
+
+def test_plots_render_offline(project, tmp_path):
+    """`dvc plots show` draws images only: no script from a CDN, every picture shows without network."""
+    import html as html_lib
+    import re
+
+    from tests.integration.browser import dump_dom
+
+    out = tmp_path / "plots_html"
+    assert dvc(["plots", "show", "-o", str(out)], project).returncode == 0
+    page = (out / "index.html").read_text()
+    assert not re.search(r"<script[^>]+src=[\"']?(https?:)?//", page), "a script from the network"
+    assert not re.findall(r"(?:src|href)=[\"']?(https?://[^\"' >]+)", page)
+    # Render it with every host name unresolvable; record which images decoded and what the page loaded.
+    probe = page.replace(
+        "</body>",
+        "<script>window.addEventListener('load', () => document.body.setAttribute('data-probe', JSON.stringify({"
+        "images: Array.from(document.images).map(i => [i.getAttribute('src').slice(-60), i.naturalWidth]), "
+        "loaded: performance.getEntriesByType('resource').map(e => e.name)})));</script></body>",
+    )
+    (out / "probe.html").write_text(probe)
+    dom = dump_dom((out / "probe.html").as_uri(), budget_ms=5000)
+    found = re.search(r'data-probe="([^"]*)"', dom)
+    assert found, dom[-2000:]
+    result = json.loads(html_lib.unescape(found.group(1)))
+    names = " ".join(src for src, _ in result["images"])
+    assert "active_learning" in names and "per_class_iou" in names and "path" in names
+    assert all(width > 0 for _, width in result["images"]), result["images"]
+    assert [u for u in result["loaded"] if not u.startswith(("file:", "data:"))] == []
 
 
 def test_mlflow_has_one_parent_with_a_child_per_step(project):
@@ -98,9 +128,85 @@ def test_mlflow_has_one_parent_with_a_child_per_step(project):
         "evaluate",
     }
     parent = parents[0]
+    assert parent.info.status == "FINISHED", "evaluate ends the parent run"
     assert len(client.get_metric_history(parent.info.run_id, "test/miou")) == 3
+    assert 0 <= parent.data.metrics["final/miou"] <= 1
     artifacts = {a.path for a in client.list_artifacts(parent.info.run_id, "results")}
-    assert "results/active_learning.png" in artifacts
+    assert {"results/active_learning.png", "results/per_class_iou.png"} <= artifacts
+    experiment = client.get_experiment_by_name("it")
+    assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
+
+
+def test_evaluate_runs_again_where_its_tracking_record_is_missing(project, tmp_path):
+    """The record of logged results is an uncached, run-cache-free output: without it (a fresh clone,
+    where data/ is absent) DVC must run evaluate, although metrics/ and plots/ are in place."""
+    record = project / "data/tracking/evaluate.json"
+    content = json.loads(record.read_text())
+    assert content["mlflow"] == "logged" and content["experiment"] == "it" and len(content["experiment_key"]) == 16
+    stage = next(s for s in dvc_stages(project) if s.name == "evaluate")
+    out = next(o for o in stage.outs if o.def_path == "data/tracking/evaluate.json")
+    assert not out.use_cache and out.persist, "uncached, and persist keeps evaluate out of the run-cache"
+    kept = tmp_path / "evaluate.json"
+    shutil.copy(record, kept)
+    record.unlink()
+    try:
+        status = dvc(["status", "evaluate"], project).stdout
+        assert "evaluate" in status and "deleted" in status and "data/tracking/evaluate.json" in status
+    finally:
+        shutil.copy(kept, record)
+    assert dvc(["status"], project).stdout.strip().endswith("up to date.")
+
+
+def dvc_stages(project: Path):
+    from dvc.repo import Repo
+
+    with Repo(str(project)) as repo:
+        return list(repo.index.stages)
+
+
+@pytest.mark.slow
+def test_a_fresh_clone_logs_the_results_into_its_mlflow(project, tmp_path):
+    """metrics/ and plots/ come from git in a clone, so DVC alone would skip evaluate there, and the
+    clone's MLflow would get no test metrics. data/tracking/evaluate.json (uncached, not in git) makes
+    evaluate run, and the parent gets them; dvc.lock and the committed results stay byte-identical."""
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "add", "-A"], cwd=project, check=True, env=env())
+    subprocess.run([*git, "commit", "-qm", "results"], cwd=project, check=True, env=env())
+    clone = tmp_path / "clone"
+    subprocess.run(["git", "clone", "-q", str(project), str(clone)], check=True, env=env())
+    assert not (clone / "data").exists()
+    # params.yaml points at the original's database; a clone would start without one: set it aside.
+    database = project / "mlflow.db"
+    aside = tmp_path / "mlflow.db.original"
+    shutil.move(database, aside)
+    try:
+        result = dvc(["repro"], clone)
+        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+        assert "Running stage 'evaluate'" in result.stdout
+        # Read in a fresh process: this one's MLflow keeps pooled connections to the moved file.
+        query = (
+            "import json, sys; from mlflow.tracking import MlflowClient; c = MlflowClient(sys.argv[1]); "
+            "runs = c.search_runs([c.get_experiment_by_name('it').experiment_id], "
+            "\"tags.`ippal.step` = 'experiment'\"); "
+            "print(json.dumps([[r.info.status, r.data.metrics, "
+            "[m.step for m in c.get_metric_history(r.info.run_id, 'test/miou')]] for r in runs]))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", query, f"sqlite:///{database}"], capture_output=True, text=True, env=env()
+        )
+        assert out.returncode == 0, out.stderr[-2000:]
+        parents = json.loads(out.stdout.strip().splitlines()[-1])
+        assert len(parents) == 1
+        status, metrics, steps = parents[0]
+        assert status == "FINISHED" and 0 <= metrics["final/miou"] <= 1
+        assert len(steps) == 3 and len(set(steps)) == 3, steps  # one point per iteration
+    finally:
+        database.unlink(missing_ok=True)
+        shutil.move(aside, database)
+    assert (clone / "dvc.lock").read_bytes() == (project / "dvc.lock").read_bytes()
+    assert dvc(["status"], clone).stdout.strip().endswith("up to date.")
+    changed = subprocess.run(["git", "status", "--porcelain"], cwd=clone, capture_output=True, text=True).stdout
+    assert changed == "", changed
 
 
 def test_in_process_chain_reproduces_the_dvc_run(project, tmp_path):
