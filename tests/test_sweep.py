@@ -78,6 +78,9 @@ def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
         }
         assert {"mission@0", "label@0", "retrain@0", "mission@1", "label@1", "retrain@1", "evaluate"} <= children
         assert parent.data.tags["git_commit"] and parent.data.tags["dataset"] == "synthetic"
+        assert parent.info.status == "FINISHED", "each job ends its parent run"
+        assert "final/miou" in parent.data.metrics
+    assert experiment.tags["mlflow.experimentKind"] == "custom_model_development"
     assert sum(r.data.tags.get("ippal.step") == "pretrain" for r in runs) == 1
     assert [r for r in runs if r.data.tags.get("ippal.step") == "report"], "the report is logged"
 
@@ -161,6 +164,21 @@ def test_sweep_callback_pickles_without_its_server_handle():
     copy = pickle.loads(pickle.dumps(callback))
     assert copy.server is None and copy.tracking == "server" and copy.port == 5080
     assert callback.server is not None
+
+
+def test_an_unreachable_tracking_server_stops_the_sweep_before_any_job(project_root, tmp_path):
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    started = time.monotonic()
+    result = sweep(project_root, tmp_path, "planner=coverage", "seed=0", f"tracking.uri=http://127.0.0.1:{port}")
+    assert result.returncode != 0
+    assert f"'tracking.uri' = 'http://127.0.0.1:{port}'" in result.stderr, result.stderr[-3000:]
+    assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"
+    assert time.monotonic() - started < 120  # not minutes of retries per request
 
 
 def test_server_mode_refuses_a_busy_port(project_root, tmp_path):
