@@ -113,22 +113,35 @@ def run_job(
 
     Progress: a bar over the job's steps (shared ones included) labelled with the job folder's name,
     and a log line per step (the step's own summary and ``[stage] X s``).
+
+    MLflow: the job's MLflow parent run ends FINISHED when every step succeeded, FAILED when one raised
+    (KILLED on Ctrl-C), so that a sweep leaves no parent RUNNING.
     """
+    from ippal.tracking.runs import end_experiment
+
     job_root.mkdir(parents=True, exist_ok=True)
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
     todo = list(steps(params))
     seconds: dict[str, float] = {}
-    with step_progress(len(todo), job_root.name) as progress:
-        skipped = prepare_shared(params, job_root, shared_root, log, progress) if shared_root is not None else []
-        step: Step
-        for done, step in enumerate(todo):
-            if step.stage in skipped:
-                continue
-            progress.update(done, stage=step.stage)
-            started = time.perf_counter()
-            step.run(params, job_root)
-            seconds[step.stage] = time.perf_counter() - started
-            log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
-        progress.update(len(todo), stage="done")
+    try:
+        with step_progress(len(todo), job_root.name) as progress:
+            skipped = prepare_shared(params, job_root, shared_root, log, progress) if shared_root is not None else []
+            step: Step
+            for done, step in enumerate(todo):
+                if step.stage in skipped:
+                    continue
+                progress.update(done, stage=step.stage)
+                started = time.perf_counter()
+                step.run(params, job_root)
+                seconds[step.stage] = time.perf_counter() - started
+                log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+            progress.update(len(todo), stage="done")
+    except KeyboardInterrupt:
+        end_experiment(params, job_root, "KILLED")
+        raise
+    except Exception:
+        end_experiment(params, job_root, "FAILED")
+        raise
+    end_experiment(params, job_root, "FINISHED")
     write_json(job_root / "job.json", {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
     return seconds
