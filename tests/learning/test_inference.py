@@ -4,7 +4,15 @@ import torch
 
 from ippal.config.structured import build
 from ippal.core.errors import ConfigError
-from ippal.learning.inference import InferenceConfig, Needs, _accumulate, entropy, mc_dropout_mode, predict, sample_count
+from ippal.learning.inference import (
+    InferenceConfig,
+    Needs,
+    _accumulate,
+    entropy,
+    mc_dropout_mode,
+    predict,
+    sample_count,
+)
 from ippal.learning.unet import UNet
 
 

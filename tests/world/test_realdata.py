@@ -62,6 +62,6 @@ def test_a_truncated_tile_part_stops_the_dubai_world(realdata_dir, tmp_path, mon
     part.write_bytes(data[: len(data) // 3])
     shutil.copy(source / "SOURCE.txt", copy / "SOURCE.txt")
     monkeypatch.setenv("IPPAL_REALDATA", str(tmp_path))
-    cfg = from_config(DatasetConfig, compose_params(["dataset=dubai"]).dataset, "dataset")
+    cfg = build(DatasetConfig, compose_params(["dataset=dubai"]).dataset, "dataset")
     with pytest.raises(DataError, match=r"tile8/images/image_part_005.jpg: truncated or damaged JPEG file"):
         build_worlds(cfg, tmp_path)
