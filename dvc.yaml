@@ -13,7 +13,15 @@ stages:
       - src/ippal/config/params.py
       - src/ippal/config/resolvers.py
       - src/ippal/config/schema.py
-      - src/ippal/core
+      - src/ippal/config/structured.py
+      - src/ippal/core/__init__.py
+      - src/ippal/core/atomic.py
+      - src/ippal/core/errors.py
+      - src/ippal/core/imageset.py
+      - src/ippal/core/jsonio.py
+      - src/ippal/core/logs.py
+      - src/ippal/core/rect.py
+      - src/ippal/core/seeding.py
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/guard.py
@@ -41,12 +49,22 @@ stages:
     deps:
       - stages/pretrain.py
       - src/ippal/__init__.py
-      - src/ippal/config
+      - src/ippal/config/__init__.py
+      - src/ippal/config/iterations.py
+      - src/ippal/config/params.py
+      - src/ippal/config/resolvers.py
+      - src/ippal/config/root.py
+      - src/ippal/config/schema.py
+      - src/ippal/config/structured.py
+      - src/ippal/config/targets.py
       - src/ippal/core/__init__.py
       - src/ippal/core/atomic.py
       - src/ippal/core/errors.py
       - src/ippal/core/imageset.py
       - src/ippal/core/jsonio.py
+      - src/ippal/core/logs.py
+      - src/ippal/core/progress.py
+      - src/ippal/core/seeding.py
       - src/ippal/learning
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
@@ -74,12 +92,17 @@ stages:
         - stages/mission.py
         - src/ippal/__init__.py
         - src/ippal/acquisition
-        - src/ippal/config
+        - src/ippal/config/__init__.py
+        - src/ippal/config/iterations.py
+        - src/ippal/config/params.py
+        - src/ippal/config/resolvers.py
+        - src/ippal/config/root.py
+        - src/ippal/config/schema.py
+        - src/ippal/config/structured.py
+        - src/ippal/config/targets.py
         - src/ippal/core
         - src/ippal/learning
-        - src/ippal/mapping/__init__.py
-        - src/ippal/mapping/grid.py
-        - src/ippal/mapping/terrain.py
+        - src/ippal/mapping
         - src/ippal/mission
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
@@ -129,11 +152,13 @@ stages:
         - src/ippal/config/params.py
         - src/ippal/config/resolvers.py
         - src/ippal/config/schema.py
+        - src/ippal/config/structured.py
         - src/ippal/core/__init__.py
         - src/ippal/core/atomic.py
         - src/ippal/core/errors.py
         - src/ippal/core/imageset.py
         - src/ippal/core/jsonio.py
+        - src/ippal/core/logs.py
         - src/ippal/core/rect.py
         - src/ippal/labelling
         - src/ippal/pipeline/__init__.py
@@ -166,12 +191,21 @@ stages:
       deps:
         - stages/retrain.py
         - src/ippal/__init__.py
-        - src/ippal/config
+        - src/ippal/config/__init__.py
+        - src/ippal/config/iterations.py
+        - src/ippal/config/params.py
+        - src/ippal/config/resolvers.py
+        - src/ippal/config/root.py
+        - src/ippal/config/schema.py
+        - src/ippal/config/structured.py
+        - src/ippal/config/targets.py
         - src/ippal/core/__init__.py
         - src/ippal/core/atomic.py
         - src/ippal/core/errors.py
         - src/ippal/core/imageset.py
         - src/ippal/core/jsonio.py
+        - src/ippal/core/logs.py
+        - src/ippal/core/progress.py
         - src/ippal/core/seeding.py
         - src/ippal/learning
         - src/ippal/pipeline/__init__.py
@@ -196,12 +230,21 @@ stages:
     deps:
       - stages/evaluate.py
       - src/ippal/__init__.py
-      - src/ippal/config
+      - src/ippal/config/__init__.py
+      - src/ippal/config/iterations.py
+      - src/ippal/config/params.py
+      - src/ippal/config/resolvers.py
+      - src/ippal/config/root.py
+      - src/ippal/config/schema.py
+      - src/ippal/config/structured.py
+      - src/ippal/config/targets.py
       - src/ippal/core/__init__.py
       - src/ippal/core/atomic.py
       - src/ippal/core/errors.py
       - src/ippal/core/imageset.py
       - src/ippal/core/jsonio.py
+      - src/ippal/core/logs.py
+      - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
       - src/ippal/learning
       - src/ippal/pipeline/__init__.py

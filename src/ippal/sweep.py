@@ -32,8 +32,8 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from ippal.config.compose import find_project_root
 from ippal.config.resolvers import register_resolvers
+from ippal.config.root import find_project_root
 from ippal.core.progress import PROGRESS_ENV
 
 logger = logging.getLogger("ippal.sweep")  # not __name__: run as __main__, it would not be under "ippal"

@@ -7,13 +7,13 @@
 from __future__ import annotations
 
 import contextlib
-import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.resolvers import register_resolvers
+from ippal.config.root import find_project_root
 from ippal.core.atomic import atomic_write_text
 from ippal.core.errors import ConfigError, IppalError
 
@@ -21,18 +21,6 @@ HEADER = (
     "# GENERATED from conf/ by `ippal compose` (or `dvc exp run -S ...`). Do not edit by hand:\n"
     "# change conf/ or pass overrides, then compose again.\n"
 )
-
-
-def find_project_root(start: Path | None = None) -> Path:
-    """The project root: ``$IPPAL_ROOT`` or the nearest parent holding ``conf/config.yaml``."""
-    env = os.environ.get("IPPAL_ROOT")
-    if env:
-        return Path(env).resolve()
-    here = (start or Path.cwd()).resolve()
-    for candidate in (here, *here.parents):
-        if (candidate / "conf" / "config.yaml").is_file():
-            return candidate
-    raise IppalError(f"no conf/config.yaml found in {here} or its parents; run from the project root or set IPPAL_ROOT")
 
 
 def compose(

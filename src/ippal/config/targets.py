@@ -22,7 +22,7 @@ RESERVED = ("_target_", "name")
 def available_choices(group: str, conf_dir: Path | None = None) -> list[str]:
     """Names of the YAML files in ``conf/<group>/`` (for error messages)."""
     try:
-        from ippal.config.compose import find_project_root
+        from ippal.config.root import find_project_root
 
         folder = (conf_dir or find_project_root() / "conf") / group
     except Exception:

@@ -72,6 +72,8 @@ def stage_outputs(layout: Layout, stage: str, iteration: int | None = None) -> l
             layout.plots / "active_learning.csv",
             layout.plots / "per_class_iou.csv",
             layout.plots / "active_learning.png",
+            layout.plots / "per_class_iou.png",
+            layout.tracking / "evaluate.json",
         ],
     }
     if stage not in outputs:

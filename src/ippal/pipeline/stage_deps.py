@@ -37,6 +37,8 @@ FIRST_PARTY = ("ippal", "hydra_plugins")
 """Top-level packages under ``src/`` whose modules count as stage code."""
 CODE_ROOTS = ("src/", "stages/")
 """dvc.yaml deps under these folders are code; every other dep is data."""
+TARGET_PREFIX = "/target/"
+"""Defaults-list entries naming a constructor-generated config (``/target/<module>.<Class>@pkg``)."""
 
 
 def module_path(src: Path, name: str) -> Path | None:
@@ -143,10 +145,22 @@ def import_closure(src: Path, roots: Iterable[Path], extra_modules: Iterable[tup
 def config_targets(conf: Path) -> dict[str, set[str]]:
     """Modules named by ``_target_`` in ``conf/``, by the dotted key they sit at (``planner``, ...).
 
-    A file ``conf/<group>/<option>.yaml`` is placed at key ``<group>`` (Hydra's default package)
-    unless it says ``# @package _global_``; files in ``conf/`` itself and ``conf/hydra`` are skipped.
+    A target is named either by a ``_target_`` key or by a defaults-list entry
+    ``/target/<module>.<Class>@<package>`` (the structured config generated from the class's
+    constructor, :mod:`ippal.schema`). A file ``conf/<group>/<option>.yaml`` is placed at key
+    ``<group>`` (Hydra's default package) unless it says ``# @package _global_``; files in ``conf/``
+    itself and ``conf/hydra`` are skipped.
     """
     found: dict[str, set[str]] = {}
+
+    def from_defaults(entries: Any, prefix: str) -> None:
+        for entry in entries if isinstance(entries, list) else []:
+            if not (isinstance(entry, str) and entry.startswith(TARGET_PREFIX)):
+                continue
+            target, _, package = entry[len(TARGET_PREFIX) :].partition("@")
+            nested = f"{prefix}.{package}" if prefix else package
+            key = prefix if package in ("", "_here_") else nested
+            found.setdefault(key, set()).add(target.rpartition(".")[0])
 
     def walk(node: Any, key: str) -> None:
         if isinstance(node, Mapping):
@@ -165,7 +179,10 @@ def config_targets(conf: Path) -> dict[str, set[str]]:
             continue
         text = path.read_text(encoding="utf-8")
         prefix = "" if "@package _global_" in text.split("\n", 1)[0] else ".".join(rel.parts[:-1])
-        walk(yaml.safe_load(text), prefix)
+        document = yaml.safe_load(text)
+        if isinstance(document, Mapping):
+            from_defaults(document.get("defaults"), prefix)
+        walk(document, prefix)
     return found
 
 
