@@ -265,8 +265,11 @@ def validate_experiment(cfg: Any, sweep: bool = False) -> ExperimentConfig:
         raise ConfigError("<root>", data, "a mapping of config sections")
     targets = {group: target_node(data.get(group), group) for group in TARGET_GROUPS}
     typed = build(SweepConfig if sweep else ExperimentConfig, {**data, **targets}, "")
+    built = {}
     for group in ("planner", "acquisition"):
         base = TARGET_GROUPS[group].base_class()
-        instantiate(targets[group], group, group, base)
-    NetworkSpec.from_config(targets["model"], "model")
+        built[group] = instantiate(targets[group], group, group, base)
+    spec = NetworkSpec.from_config(targets["model"], "model")
+    # What the acquisition function needs from inference (e.g. BALD: T >= 2 samples), before any stage runs.
+    built["acquisition"].check_inference(typed.inference, spec.ensemble_size)
     return typed

@@ -29,11 +29,17 @@ from tests.conftest import PROJECT_ROOT, compose_params
         ("planner.horizon=0", r"'planner' = .*horizon.*0.*expected valid arguments for CMAESPlanner"),
         ("planner.horizon=abc", r"'planner\.horizon' = 'abc': expected an integer"),
         ("model.dropout=abc", r"'model\.dropout' = 'abc': expected a number"),
+        # BALD needs T >= 2 samples: a deterministic pass is refused before pre-training, not at mission@0.
+        ("inference.method=deterministic", r"'inference\.method' = 'deterministic': expected .*T >= 2 .*BALD"),
+        (
+            "acquisition=bald_ensemble model.ensemble_size=1",
+            r"'model\.ensemble_size' = 1: expected at least 2 ensemble members",
+        ),
     ],
 )
 def test_bad_values_fail_at_compose_naming_the_full_key(override, pattern):
     with pytest.raises(ConfigError, match=pattern):
-        compose_params([override])
+        compose_params(override.split())
 
 
 @pytest.mark.parametrize(

@@ -78,7 +78,7 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
     for k, row in enumerate(rows):
         checkpoint = load_checkpoint(root / f"data/models/model_{k:02d}/model.pt")
         assert k == 0 or checkpoint.meta["train_images"] == row["labelled_images"]
-        torch.manual_seed(derive_seed(int(params.seed), "evaluate", k) % (2**31))
+        torch.manual_seed(derive_seed(int(params.seed), "evaluate", k))  # as the evaluate stage seeds it
         labels = np.concatenate(
             [
                 predict(checkpoint.members, test.images[s : s + 32], inference).labels.numpy()

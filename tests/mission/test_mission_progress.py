@@ -60,6 +60,8 @@ def fly(setting) -> runner.FlightLog:
 
 def test_mission_bar_only_where_enabled(setting, capfd, monkeypatch):
     monkeypatch.setenv(PROGRESS_ENV, "1")
+    # Redraw on every update: a fast mission would otherwise end within tqdm's first refresh interval.
+    monkeypatch.setattr(runner, "Progress", functools.partial(Progress, refresh_s=0.0))
     log = fly(setting)
     out, err = capfd.readouterr()
     assert len(log.poses) > 3 and out == ""

@@ -63,6 +63,7 @@ class Progress:
         enabled: draw a bar; None asks :func:`progress_enabled`.
         leave: keep the finished bar on screen (outer loops) instead of clearing it (inner loops).
         line: formats a log line from (done, total, postfix); by default "desc: 3 of 7 unit (43%), ...".
+        refresh_s: least time between two redraws of the bar (tqdm's ``mininterval``).
 
     Use as a context manager; :meth:`update` takes the absolute amount done.
     """
@@ -77,6 +78,7 @@ class Progress:
         enabled: bool | None = None,
         leave: bool = False,
         line: Callable[[float, float, dict[str, Any]], str] | None = None,
+        refresh_s: float = 0.1,
     ) -> None:
         self.total = float(total)
         self.desc = desc
@@ -86,6 +88,7 @@ class Progress:
         self.enabled = progress_enabled() if enabled is None else enabled
         self.leave = leave
         self.line = line
+        self.refresh_s = float(refresh_s)
         self.done = 0.0
         self.postfix: dict[str, Any] = {}
         self.started = time.monotonic()
@@ -107,6 +110,7 @@ class Progress:
                 file=sys.stderr,
                 leave=self.leave,
                 dynamic_ncols=True,
+                mininterval=self.refresh_s,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} " + self.unit + " "
                 "[{elapsed}<{remaining}{postfix}]",
             )

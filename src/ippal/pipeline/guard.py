@@ -52,6 +52,10 @@ def _digest(path: Path) -> str | None:
         return None
 
 
+STAGE_NAMES = ("tile_dataset", "pretrain", "mission", "label", "retrain", "evaluate")
+"""The stages whose outputs :func:`stage_outputs` knows (dvc.yaml's, checked by tests/test_dvc_yaml.py)."""
+
+
 def stage_outputs(layout: Layout, stage: str, iteration: int | None = None) -> list[Path]:
     """The outputs ``dvc.yaml`` declares for ``stage`` (``mission`` with ``iteration``: ``mission@i``).
 
@@ -77,7 +81,7 @@ def stage_outputs(layout: Layout, stage: str, iteration: int | None = None) -> l
         ],
     }
     if stage not in outputs:
-        raise ValueError(f"unknown stage {stage!r}: expected one of {', '.join(outputs)}")
+        raise ValueError(f"unknown stage {stage!r}: expected one of {', '.join(STAGE_NAMES)}")
     return outputs[stage]()
 
 
@@ -85,8 +89,11 @@ def clean_stage_temporaries(root: Path, stage: str, iteration: int | None = None
     """Remove the temporaries of ``stage``'s outputs that an interrupted run left; returns them.
 
     Only ``.<output>.tmp-*`` / ``.<output>.old-*`` of this stage's own outputs are touched, never
-    those of another stage writing into the same folder.
+    those of another stage writing into the same folder. A script that is not one of the pipeline's
+    stages (a user's own step run through ``run_stage``) declares no outputs here: nothing is removed.
     """
+    if stage not in STAGE_NAMES:
+        return []
     by_parent: dict[Path, list[str]] = {}
     for output in stage_outputs(Layout(root), stage, iteration):
         by_parent.setdefault(output.parent, []).append(output.name)
