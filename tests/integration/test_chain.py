@@ -64,14 +64,6 @@ def dvc(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.fixture(scope="module")
-def project(project_root, tmp_path_factory):
-    target = make_project(project_root, tmp_path_factory.mktemp("project"), TINY_CHAIN)
-    result = dvc(["repro"], target)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    return target
-
-
 def test_repro_produces_metrics_and_plots(project):
     # The labelled sets, the curve's rows and every model's metrics agree with a recomputation.
     assert_chain_consistent(project, OmegaConf.load(project / "params.yaml"))

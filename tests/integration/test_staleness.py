@@ -1,8 +1,8 @@
 """Stale results in a scratch clone: editing code makes DVC re-run exactly the stages that run it.
 
-One tiny chain is run once (about a minute); every test edits the clone, looks at ``dvc status`` /
-``dvc repro`` and restores what it changed. The stages import the clone's own ``src/`` (``env()`` in
-test_chain.py), so an edit there is what the stages run.
+The session's tiny chain (tests/integration/conftest.py, shared with test_chain.py) is used; every
+test edits the clone, looks at ``dvc status`` / ``dvc repro`` and restores what it changed. The stages
+import the clone's own ``src/`` (``env()`` in test_chain.py), so an edit there is what the stages run.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 
 from ippal.config.params import load_params
 from ippal.pipeline.stage_deps import read_stages, rel_files, stage_closure
-from tests.integration.test_chain import TINY_CHAIN, dvc, make_project
+from tests.integration.test_chain import dvc
 
 FLIGHT = "src/ippal/uav/flight.py"
 METRICS = "src/ippal/learning/metrics.py"
@@ -28,14 +28,11 @@ SLOWER = (
 """Halve the speed used for flight times: missions get fewer images under the same budget."""
 
 
-@pytest.fixture(scope="module")
-def clone(project_root, tmp_path_factory) -> Path:
-    # MLflow plays no part in what DVC records; without it each stage starts faster
-    target = make_project(project_root, tmp_path_factory.mktemp("stale"), [*TINY_CHAIN, "tracking.enabled=false"])
-    result = dvc(["repro"], target)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    assert changed_stages(target) == {}
-    return target
+@pytest.fixture
+def clone(project) -> Path:
+    """The session's tiny chain (tests/integration/conftest.py), up to date; each test restores it."""
+    assert changed_stages(project) == {}
+    return project
 
 
 def changed_stages(project: Path) -> dict[str, list]:
