@@ -16,7 +16,7 @@ from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import NetworkSpec, new_checkpoint
 from ippal.mission.perception import Perception
 from ippal.pipeline import mission
-from tests.conftest import compose_params
+from tests.conftest import PROJECT_ROOT
 
 CLASSES = ["a", "b", "c"]
 
@@ -82,8 +82,15 @@ def test_bald_with_a_single_pass_is_refused_naming_the_keys():
 
 
 def test_the_mission_stage_reports_the_mismatch_before_loading_anything(tmp_path):
-    """An empty project folder: the stage fails on the config, not on the missing world."""
-    params = compose_params(["acquisition=bald_mc", "inference.method=deterministic", "tracking.enabled=false"])
+    """An empty project folder: the stage fails on the config, not on the missing world.
+
+    `ippal compose` refuses this config already (tests/config/test_errors.py); DVC's own composition
+    (`dvc exp run -S`) does not validate, so the stage checks again.
+    """
+    from ippal.config.compose import compose
+
+    overrides = ["acquisition=bald_mc", "inference.method=deterministic", "tracking.enabled=false"]
+    params = compose(overrides, PROJECT_ROOT / "conf", validate=False)
     with pytest.raises(ConfigError, match=r"inference.method.*'deterministic'.*BALD"):
         mission.run(params, tmp_path, 0)
     assert list(tmp_path.iterdir()) == []
