@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -44,16 +44,30 @@ def step_progress(total: int, desc: str) -> Progress:
     return Progress(total, desc, logger, unit="steps", every_s=None, leave=True)
 
 
+def run_steps(
+    todo: list[Step],
+    params: DictConfig,
+    root: Path,
+    progress: Progress,
+    log: Callable[[str], None],
+    skip: Collection[str] = (),
+) -> dict[str, float]:
+    """Run ``todo`` in ``root`` (but the stages in ``skip``), advancing ``progress``; seconds per stage."""
+    seconds: dict[str, float] = {}
+    for done, step in enumerate(todo):
+        if step.stage in skip:
+            continue
+        progress.update(done, stage=step.stage)
+        started = time.perf_counter()
+        step.run(params, root)
+        seconds[step.stage] = time.perf_counter() - started
+        log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+    progress.update(len(todo), stage="done")
+    return seconds
+
+
 def run_chain(params: DictConfig, root: Path, log: Callable[[str], None] = logger.info) -> dict[str, float]:
     """Run all steps in ``root``; returns seconds per stage."""
-    seconds: dict[str, float] = {}
     todo = list(steps(params))
     with step_progress(len(todo), root.name) as progress:
-        for done, step in enumerate(todo):
-            progress.update(done, stage=step.stage)
-            started = time.perf_counter()
-            step.run(params, root)
-            seconds[step.stage] = time.perf_counter() - started
-            log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
-        progress.update(len(todo), stage="done")
-    return seconds
+        return run_steps(todo, params, root, progress, log)

@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import write_json
 from ippal.core.progress import Progress
-from ippal.pipeline.chain import Step, step_progress, steps
+from ippal.pipeline.chain import run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
 
 logger = logging.getLogger(__name__)
@@ -122,20 +122,10 @@ def run_job(
     job_root.mkdir(parents=True, exist_ok=True)
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
     todo = list(steps(params))
-    seconds: dict[str, float] = {}
     try:
         with step_progress(len(todo), job_root.name) as progress:
             skipped = prepare_shared(params, job_root, shared_root, log, progress) if shared_root is not None else []
-            step: Step
-            for done, step in enumerate(todo):
-                if step.stage in skipped:
-                    continue
-                progress.update(done, stage=step.stage)
-                started = time.perf_counter()
-                step.run(params, job_root)
-                seconds[step.stage] = time.perf_counter() - started
-                log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
-            progress.update(len(todo), stage="done")
+            seconds = run_steps(todo, params, job_root, progress, log, skip=skipped)
     except KeyboardInterrupt:
         end_experiment(params, job_root, "KILLED")
         raise
