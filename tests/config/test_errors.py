@@ -22,6 +22,10 @@ from tests.conftest import PROJECT_ROOT, compose_params
     [
         ("mission.budget_s=-5", r"'mission\.budget_s' = -5\.0: expected a positive flight-time budget"),
         ("mission.budget_s=abc", r"'mission\.budget_s' = 'abc': expected a number"),
+        (
+            "uav.camera.fov_deg=90",
+            r"'uav\.camera\.fov_deg' = '90': expected a list \[\.\.\.\] \(a single value was given\)",
+        ),
         ("uav.camera.resolution_px=[60,64]", r"'uav\.camera\.resolution_px' = \(60, 64\): expected .*multiple of 8"),
         ("labelling.mode=robot", r"'labelling\.mode' = 'robot': expected one of \['oracle', 'human'\]"),
         ("dataset.sets.val_fraction=2", r"'dataset\.sets\.val_fraction' = 2\.0: expected a fraction in \(0, 1\)"),

@@ -240,6 +240,8 @@ def expected_type(message: str) -> str:
     for omegaconf_name, expected in _OMEGACONF_TYPES.items():
         if message.endswith(f"could not be converted to {omegaconf_name}"):
             return expected
+    if "is not a ListConfig, list or tuple" in message:
+        return "a list [...] (a single value was given)"
     return message
 
 
