@@ -119,6 +119,10 @@ class SweepSection:
     127.0.0.1 that all jobs write through."""
     port: int = 5077
     """Port of the local MLflow server (``tracking: server``)."""
+    resume: bool = True
+    """Skip a job whose folder holds its finished results (``job.json`` beside a ``params.yaml`` equal
+    to the job's config but ``tracking``): re-running an interrupted sweep runs only the unfinished
+    jobs. false runs every job again."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -67,3 +67,40 @@ def test_a_job_failing_before_any_tracked_step_still_records_its_failure(tmp_pat
     with pytest.raises(IppalError):
         jobs.run_job(job_params(tmp_path), tmp_path / "job")
     assert _parent_status(tmp_path) == "FAILED"
+
+
+def _finish(job: Path, params) -> None:
+    """What a finished job leaves: its params.yaml, metrics/summary.json and, last, job.json."""
+    (job / "metrics").mkdir(parents=True)
+    (job / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    (job / "metrics" / "summary.json").write_text('{"auc": {"miou": 0.5}}')
+    (job / jobs.JOB_RECORD).write_text("{}")
+
+
+def test_a_finished_job_is_recognised_with_its_own_config_only(tmp_path):
+    params = job_params(tmp_path)
+    job = tmp_path / "job"
+    _finish(job, params)
+    assert jobs.finished_job(params, job)
+    other_seed = OmegaConf.merge(params, {"seed": 1})
+    assert not jobs.finished_job(other_seed, job), "a changed config runs again"
+    moved_server = OmegaConf.merge(params, {"tracking": {"uri": "http://127.0.0.1:5000"}})
+    assert jobs.finished_job(moved_server, job), "where it logs does not change a job's results"
+    (job / jobs.JOB_RECORD).unlink()
+    assert not jobs.finished_job(params, job), "killed before its record: runs again"
+
+
+def test_a_job_run_to_the_end_writes_its_record_and_a_failed_one_does_not(tmp_path, monkeypatch):
+    params = job_params(tmp_path)
+
+    def summary(params, root):
+        (root / "metrics").mkdir(exist_ok=True)
+        (root / "metrics" / "summary.json").write_text("{}")
+
+    monkeypatch.setattr(jobs, "steps", lambda params: iter([Step("evaluate", summary)]))
+    jobs.run_job(params, tmp_path / "done")
+    assert jobs.finished_job(params, tmp_path / "done")
+    monkeypatch.setattr(jobs, "steps", lambda params: iter([Step("evaluate", summary), _tracked("retrain@0", True)]))
+    with pytest.raises(IppalError):
+        jobs.run_job(params, tmp_path / "failed")
+    assert not jobs.finished_job(params, tmp_path / "failed")

@@ -106,6 +106,31 @@ def prepare_shared(
     return done
 
 
+JOB_RECORD = "job.json"
+"""Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
+
+
+def finished_job(params: DictConfig, job_root: Path) -> bool:
+    """Whether ``job_root`` holds the finished results of ``params`` (a sweep re-run skips the job).
+
+    Finished: :data:`JOB_RECORD` and ``metrics/summary.json`` exist and the folder's ``params.yaml``
+    equals ``params`` in every section but ``tracking`` (where a job logs does not change its results:
+    a study resumed against a moved MLflow server does not run its finished jobs again). A job killed
+    or failed midway has no record and runs again from its first step.
+    """
+    stored = job_root / "params.yaml"
+    if not all(p.is_file() for p in (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", stored)):
+        return False
+
+    def results_config(config: DictConfig) -> dict:
+        data = OmegaConf.to_container(config, resolve=True)
+        assert isinstance(data, dict)
+        data.pop("tracking", None)
+        return data
+
+    return results_config(OmegaConf.load(stored)) == results_config(params)
+
+
 def run_job(
     params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = logger.info
 ) -> dict[str, float]:
@@ -133,5 +158,5 @@ def run_job(
         end_experiment(params, job_root, "FAILED")
         raise
     end_experiment(params, job_root, "FINISHED")
-    write_json(job_root / "job.json", {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
+    write_json(job_root / JOB_RECORD, {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
     return seconds
