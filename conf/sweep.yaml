@@ -10,10 +10,12 @@ tracking:
   experiment: ${sweep.name}     # one MLflow experiment per study
 
 hydra:
+  # Absolute (the folder the sweep was started from): a launcher's worker runs a job in whatever folder
+  # it was started in (a Ray worker: where `ray start` ran), and Hydra makes the job folder from this.
   run:
-    dir: sweeps/${sweep.name}/single
+    dir: ${hydra.runtime.cwd}/sweeps/${sweep.name}/single
   sweep:
-    dir: sweeps/${sweep.name}
+    dir: ${hydra.runtime.cwd}/sweeps/${sweep.name}
     subdir: ${hydra.job.num}-${planner.name}-${acquisition.name}-${dataset.name}-s${seed}
   job:
     chdir: false

@@ -15,13 +15,23 @@ from mlflow.tracking import MlflowClient
 from ippal.report.sweep import summarise, write_report
 
 
-def sweep(project_root: Path, cwd: Path, *overrides: str, timeout: int = 600) -> subprocess.CompletedProcess:
+def sweep_command(*overrides: str) -> list[str]:
+    """``python -m ippal.sweep -m experiment=tiny`` with ``overrides``."""
+    return [sys.executable, "-m", "ippal.sweep", "-m", "experiment=tiny", *overrides]
+
+
+def sweep_env(project_root: Path, **extra: str) -> dict[str, str]:
+    """The sweep's environment: this checkout's conf/ (the sweep runs elsewhere), no outer MLflow URI."""
     env = {**os.environ, "IPPAL_ROOT": str(project_root), "MLFLOW_DISABLE_TELEMETRY": "true", "DO_NOT_TRACK": "true"}
     env.pop("MLFLOW_TRACKING_URI", None)
+    return {**env, **extra}
+
+
+def sweep(project_root: Path, cwd: Path, *overrides: str, timeout: int = 600) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "ippal.sweep", "-m", "experiment=tiny", *overrides],
+        sweep_command(*overrides),
         cwd=cwd,
-        env=env,
+        env=sweep_env(project_root),
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -210,3 +220,58 @@ def test_server_mode_refuses_a_busy_port(project_root, tmp_path):
         )
     assert result.returncode != 0
     assert f"sweep.port={port}" in result.stderr and "already in use" in result.stderr
+
+
+def test_the_slurm_launcher_submits_the_settings_a_user_changes(project_root, tmp_path):
+    """``hydra/launcher=slurm`` up to the ``sbatch`` call (there is no Slurm here): a stand-in ``sbatch``
+    keeps the script submitit wrote and refuses the job; the script carries the documented overrides.
+    (submitit looks for ``srun`` first: a stand-in that fails if called.)"""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    bin_dir, script = tmp_path / "bin", tmp_path / "submitted.sh"
+    bin_dir.mkdir()
+    (bin_dir / "sbatch").write_text(f'#!/bin/sh\ncp "$1" {script}\necho "sbatch: error: no Slurm here" >&2\nexit 1\n')
+    (bin_dir / "srun").write_text("#!/bin/sh\nexit 1\n")
+    for tool in ("sbatch", "srun"):
+        (bin_dir / tool).chmod(0o755)
+    env = sweep_env(project_root, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    result = subprocess.run(
+        sweep_command(
+            "hydra/launcher=slurm",
+            "hydra.launcher.partition=gpu",
+            "hydra.launcher.account=proj",
+            "hydra.launcher.qos=normal",
+            "+hydra.launcher.additional_parameters.mail_type=END",
+            "hydra.launcher.timeout_min=90",
+            "hydra.launcher.cpus_per_task=4",
+            "hydra.launcher.gpus_per_node=0",
+            "hydra.launcher.mem_gb=16",
+            "hydra.launcher.array_parallelism=2",
+            "hydra.launcher.setup=[source /opt/venv/bin/activate]",
+            "planner=coverage,global_random",
+            "seed=0,1,2",
+            "tracking.enabled=false",
+        ),
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode != 0 and "no Slurm here" in result.stderr, result.stderr[-3000:]
+    sbatch = script.read_text()
+    for line in (
+        "#SBATCH --partition=gpu",
+        "#SBATCH --account=proj",
+        "#SBATCH --qos=normal",
+        "#SBATCH --mail-type=END",
+        "#SBATCH --time=90",
+        "#SBATCH --cpus-per-task=4",
+        "#SBATCH --gpus-per-node=0",
+        "#SBATCH --mem=16GB",
+        "#SBATCH --array=0-5%2",  # 6 jobs, 2 at a time
+        "source /opt/venv/bin/activate",
+    ):
+        assert line in sbatch.splitlines(), (line, sbatch)
+    # Every job's folder and submitit's files under the folder the sweep was started from.
+    assert f"#SBATCH --output={tmp_path}/sweeps/study/.submitit/%A_%a/%A_%a_0_log.out" in sbatch.splitlines()
+    assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"

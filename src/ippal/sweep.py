@@ -12,6 +12,9 @@ MLflow: before the jobs fan out, :class:`SweepCallback` creates the study's expe
 (under the database's file lock, :mod:`ippal.tracking.store`) or, with ``sweep.tracking: server``,
 starts ``mlflow server`` on 127.0.0.1 that every job writes through. Each job ends its parent run
 with the job's status. After the sweep it writes the comparison report (:mod:`ippal.report.sweep`).
+
+Resuming: the same command again skips every job whose folder holds its finished results
+(:func:`ippal.pipeline.jobs.finished_job`; ``sweep.resume=false`` runs them again), on any launcher.
 """
 
 from __future__ import annotations
@@ -34,11 +37,26 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from ippal.config.resolvers import register_resolvers
 from ippal.config.root import find_project_root
+from ippal.core.errors import IppalError
 from ippal.core.progress import PROGRESS_ENV
 
 logger = logging.getLogger("ippal.sweep")  # not __name__: run as __main__, it would not be under "ippal"
 register_resolvers()
-CONF_DIR = str((find_project_root() / "conf") if "IPPAL_CONF" not in os.environ else Path(os.environ["IPPAL_CONF"]))
+
+
+def _conf_dir() -> str | None:
+    """``$IPPAL_CONF`` or the project's ``conf/``; None where there is no project (see below)."""
+    if "IPPAL_CONF" in os.environ:
+        return str(Path(os.environ["IPPAL_CONF"]))
+    try:
+        return str(find_project_root() / "conf")
+    except IppalError:
+        # A launcher's worker (Ray, submitit) imports this module to unpickle the sweep's callback and
+        # task in whatever folder it was started; it gets the composed job config and composes nothing.
+        return None
+
+
+CONF_DIR = _conf_dir()
 SERVER_ENV = "IPPAL_SWEEP_TRACKING_URI"
 SETUP_ERROR_ENV = "IPPAL_SWEEP_SETUP_ERROR"  # Hydra turns callback exceptions into warnings
 
@@ -62,6 +80,13 @@ def experiment_params(cfg: DictConfig) -> DictConfig:
     return params
 
 
+def _quiet_mlflow() -> None:
+    """No telemetry; and no "View run ... at: http://..." lines that MLflow prints to stdout for every
+    run ended on a server: a job logs its parent run's link once (every step would print two)."""
+    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    os.environ.setdefault("MLFLOW_SUPPRESS_PRINTING_URL_TO_STDOUT", "true")
+
+
 def _sequential_launcher() -> bool:
     """Whether the jobs run one after another in this process (Hydra's basic launcher)."""
     if not HydraConfig.initialized():
@@ -81,11 +106,10 @@ def _resolve_dir(path: str) -> Path:
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
 def main(cfg: DictConfig) -> float:
-    from ippal.core.errors import IppalError
     from ippal.core.logs import set_levels
-    from ippal.pipeline.jobs import run_job
+    from ippal.pipeline.jobs import finished_job, run_job
 
-    os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+    _quiet_mlflow()
     set_levels()  # Hydra configured the handlers (hydra.job_logging in conf/sweep.yaml)
     if not _sequential_launcher():
         # Parallel jobs share one terminal: their bars would overwrite each other. Log lines only.
@@ -98,7 +122,13 @@ def main(cfg: DictConfig) -> float:
         from ippal.schema import validate_experiment
 
         validate_experiment(params)  # ranges and `+key` typos, as `ippal compose` checks them
-        run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir))
+        if cfg.sweep.resume and finished_job(params, job_dir):
+            logger.info(
+                "job %s finished before with this config (job.json): not run again (sweep.resume=false runs it)",
+                job_dir.name,
+            )
+        else:
+            run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir))
     except IppalError as exc:
         logger.error("job %s failed: %s", job_dir.name, exc)
         raise
@@ -128,6 +158,7 @@ class SweepCallback(Callback):
         from ippal.core.logs import set_levels
 
         set_levels()  # MLflow's database set-up below logs at INFO through its own handler
+        _quiet_mlflow()
         os.environ.pop(SETUP_ERROR_ENV, None)
         try:
             self._prepare_tracking(config)
@@ -234,4 +265,9 @@ def _wait_for(url: str, timeout: float) -> None:
 
 
 if __name__ == "__main__":
+    if CONF_DIR is None:
+        try:
+            find_project_root()
+        except IppalError as exc:
+            sys.exit(f"error: {exc}")
     main()

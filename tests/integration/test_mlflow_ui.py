@@ -3,18 +3,10 @@ training runs (not MLflow 3's GenAI overview) and the parent run shows its test 
 
 from __future__ import annotations
 
-import contextlib
 import html
 import os
 import re
 import shutil
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
-from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 from mlflow.tracking import MlflowClient
@@ -23,50 +15,10 @@ from ippal.pipeline.chain import run_chain
 from ippal.tracking.store import ui_link
 from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
 from tests.integration.browser import chromium, dump_dom, screenshot
+from tests.integration.servers import free_port, mlflow_server
 
 SCREENSHOT_ENV = "IPPAL_UI_SCREENSHOT"
 """Set to a file path to keep the run page's screenshot (docs/images/mlflow_run.png is made so)."""
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@contextlib.contextmanager
-def mlflow_server(database: Path, port: int) -> Iterator[str]:
-    """``mlflow server`` on 127.0.0.1:``port`` over ``database``; stopped on exit, also on failure."""
-    env = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "DO_NOT_TRACK": "true"}
-    command = [sys.executable, "-m", "mlflow", "server", "--backend-store-uri", f"sqlite:///{database}"]
-    server = subprocess.Popen(
-        [*command, "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=env,
-        start_new_session=True,
-    )
-    uri = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.time() + 180
-        while True:
-            assert server.poll() is None, "mlflow server exited"
-            try:
-                with urllib.request.urlopen(uri + "/health", timeout=2) as response:
-                    if response.status == 200:
-                        break
-            except OSError:
-                pass
-            assert time.time() < deadline, "mlflow server did not answer /health"
-            time.sleep(0.5)
-        yield uri
-    finally:
-        os.killpg(server.pid, 15)  # the server and its uvicorn worker
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, 9)
-            server.wait()
 
 
 def _text(dom: str) -> str:
@@ -94,7 +46,7 @@ def test_the_ui_opens_the_experiment_on_its_training_runs(tmp_path):
     parent = client.search_runs([experiment.experiment_id], "tags.`ippal.step` = 'experiment'")[0]
     final = parent.data.metrics["final/miou"]
 
-    with mlflow_server(database, _free_port()) as uri:
+    with mlflow_server(database, free_port()) as uri:
         page = _text(dump_dom(ui_link(uri, experiment.experiment_id)))
         assert parent.info.run_name in page, page[:2000]
         assert "Run Name" in page and "matching runs" in page, "the runs table"
