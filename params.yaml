@@ -73,6 +73,7 @@ mapping:
   informed_prior: true
   sensor_rate_hz: 0.0
   store_dtype: float16
+  logodds_dtype: float32
 labelling:
   mode: oracle
   folder: labelling

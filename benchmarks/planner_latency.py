@@ -44,21 +44,33 @@ PLANNERS = {
 }
 
 
-def fuse_random(
-    tmap: TerrainMap, rng: np.random.Generator, footprint_m: float, cell: float, pose: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    grid = tmap.grid
+def random_observation(
+    grid: Grid, num_classes: int, rng: np.random.Generator, footprint_m: float, pose: np.ndarray | None = None
+) -> tuple[np.ndarray, Observation]:
+    """A training image at ``pose`` (or a random pose): Dirichlet class probabilities (K, h, w), contiguous
+    as a network returns them, and an uncertainty layer of random scale; also used by map_update.py."""
     half = footprint_m / 2
     if pose is None:
         pose = np.array(
-            [rng.uniform(half, grid.width * cell - half), rng.uniform(half, grid.height * cell - half), 30.0]
+            [
+                rng.uniform(half, grid.width * grid.cell_m - half),
+                rng.uniform(half, grid.height * grid.cell_m - half),
+                30.0,
+            ]
         )
     rect = grid.footprint(pose[0], pose[1], (footprint_m, footprint_m))
     n = rect.width
-    probs = rng.dirichlet(np.ones(tmap.num_classes), size=(n, n)).transpose(2, 0, 1).astype(np.float32)
+    probs = np.ascontiguousarray(rng.dirichlet(np.ones(num_classes), size=(n, n)).transpose(2, 0, 1), np.float32)
     scores = (rng.random((n, n)) * rng.random()).astype(np.float32)
-    tmap.fuse(Observation(rect, probs, {"uncertainty": scores}, training=True))
-    return pose, scores
+    return pose, Observation(rect, probs, {"uncertainty": scores}, training=True)
+
+
+def fuse_random(
+    tmap: TerrainMap, rng: np.random.Generator, footprint_m: float, cell: float, pose: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    pose, obs = random_observation(tmap.grid, tmap.num_classes, rng, footprint_m, pose)
+    tmap.fuse(obs)
+    return pose, obs.scores["uncertainty"]
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ippal.mapping.grid import CellRect
-from ippal.mapping.terrain import Observation, TerrainMap
+from ippal.mapping.terrain import Observation, TerrainMap, compact_counts
 from ippal.planning.base import PlannerState
 from ippal.planning.cmaes_planner import CMAESPlanner
 from ippal.planning.frontier import FrontierPlanner
@@ -35,7 +35,7 @@ def mapped(ctx, truth, trained=None):
     full = CellRect(0, 0, ctx.grid.width, ctx.grid.height)
     tmap.fuse(Observation(full, np.full((2, *ctx.grid.shape), 0.5, np.float32), {"uncertainty": truth}, False))
     if trained is not None:
-        tmap.train_counts += trained
+        tmap.train_counts = compact_counts(tmap.train_counts + trained)
     return tmap
 
 

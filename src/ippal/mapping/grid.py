@@ -23,11 +23,17 @@ class MappingConfig:
     training). 0 disables the stream (the paper's default)."""
     store_dtype: str = "float16"
     """dtype of the semantic log-odds written to disk (float16 halves the DVC cache; planning uses float32)."""
+    logodds_dtype: str = "float32"
+    """dtype the semantic log-odds are accumulated in. float16 halves the largest map layer (0.5 GB instead
+    of 1.0 GB for 7 classes at paper scale, 6000 x 6000 cells, where observed) but rounds after every
+    fused image: measured errors in docs/benchmarks.md. Planners read only the float32 acquisition and
+    count layers, so missions fly the same paths either way."""
 
     def __post_init__(self) -> None:
         check(self.cell_m > 0, self, "cell_m", "a positive cell size in metres")
         check(self.sensor_rate_hz >= 0, self, "sensor_rate_hz", "a rate >= 0 Hz (0 disables the stream)")
         check(self.store_dtype in ("float16", "float32"), self, "store_dtype", "float16 or float32")
+        check(self.logodds_dtype in ("float16", "float32"), self, "logodds_dtype", "float16 or float32")
 
 
 CellRect = Rect

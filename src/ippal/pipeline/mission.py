@@ -126,7 +126,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         database_images = build_feature_database(
             perception, acquisition, earlier, pretrain, derive_seed(seed, "novelty", iteration)
         )
-    tmap = TerrainMap(grid, world.classes.num_classes, (layer,))
+    tmap = TerrainMap(grid, world.classes.num_classes, (layer,), mapping_cfg.logodds_dtype)
     prior_map = None
     if mapping_cfg.informed_prior and len(earlier):
         fuse_images(perception, tmap, earlier, grid, footprint, layer, training=True)
