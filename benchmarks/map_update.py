@@ -12,8 +12,10 @@ fused into a fresh map, for each variant:
 
 Each variant runs in its own process (so that its peak resident memory is its own), twice: once for
 the total time per fuse, once with timers around the components (their sum is a little above the
-total). Also timed: what a planner reads from the map at mission start (the objective's block sums
-over the whole map, ``planning/objective.py``). A second table fuses ``--accuracy-images`` confident
+total). Times are wall clock and the thread's CPU time (user + system, page faults included): on a
+machine shared with other work the CPU time is the steadier figure. Also timed: what a planner reads
+from the map at mission start (the objective's block sums over the whole map, ``planning/objective.py``).
+A second table fuses ``--accuracy-images`` confident
 predictions into a smaller map and compares each dtype with a float64 accumulation of the same inputs.
 
 Usage: python benchmarks/map_update.py [--images 200] [--variants before tiled tiled-f16] [--tile 128]
@@ -60,7 +62,7 @@ class DenseBefore:
         self.timer: dict[str, float] | None = None
 
     def _lap(self, name: str, start: float) -> float:
-        now = time.perf_counter()
+        now = time.thread_time()
         if self.timer is not None:
             self.timer[name] = self.timer.get(name, 0.0) + now - start
         return now
@@ -69,7 +71,7 @@ class DenseBefore:
         rect = obs.rect
         rows, cols = rect.slices
         self.updates.append(rect)
-        t = time.perf_counter()
+        t = time.thread_time()
         probs = np.stack([resample_to_cells(v, rect) for v in obs.probs])
         t = self._lap("resample", t)
         probs = np.clip(probs, PROB_CLIP, 1.0 - PROB_CLIP)
@@ -101,11 +103,11 @@ def build(variant: str, grid: Grid, classes: int, tile: int) -> DenseBefore | Te
 
 def timed(fn: Callable, timer: dict[str, float], name: str) -> Callable:
     def wrapper(*args, **kwargs):
-        start = time.perf_counter()
+        start = time.thread_time()
         try:
             return fn(*args, **kwargs)
         finally:
-            timer[name] = timer.get(name, 0.0) + time.perf_counter() - start
+            timer[name] = timer.get(name, 0.0) + time.thread_time() - start
 
     return wrapper
 
@@ -125,25 +127,26 @@ def run_variant(args: argparse.Namespace) -> dict:
     """Fuse the seeded image sequence into a fresh map of ``args.run``; returns the measurements."""
     rss_start = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     grid = Grid(args.cell_m, args.cells, args.cells)
-    start = time.perf_counter()
+    start = time.thread_time()
     tmap = build(args.run, grid, args.classes, args.tile)
-    construct_ms = (time.perf_counter() - start) * 1000
+    construct_ms = (time.thread_time() - start) * 1000
     timer: dict[str, float] = {}
     if args.components:
         instrument(tmap, timer)
     rng = np.random.default_rng(args.seed)
     fp = args.footprint_cells * args.cell_m
-    times = []
+    times, cpu = [], []
     for _ in range(args.images):
         _, obs = random_observation(grid, args.classes, rng, fp)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         tmap.fuse(obs)
+        cpu.append((time.thread_time() - start_cpu) * 1000)
         times.append((time.perf_counter() - start) * 1000)
     reads = []
     for _ in range(3):
-        start = time.perf_counter()
+        start = time.thread_time()
         Objective(tmap, "uncertainty", UNOBSERVED_PRIOR, (fp, fp))
-        reads.append((time.perf_counter() - start) * 1000)
+        reads.append((time.thread_time() - start) * 1000)
     sizes = tmap.nbytes()
     observed = int(np.count_nonzero(tmap.hits))
     result = {
@@ -152,6 +155,9 @@ def run_variant(args: argparse.Namespace) -> dict:
         "median_ms": float(np.median(times)),
         "mean_ms": float(np.mean(times)),
         "worst_ms": float(np.max(times)),
+        "cpu_median_ms": float(np.median(cpu)),
+        "cpu_mean_ms": float(np.mean(cpu)),
+        "cpu_worst_ms": float(np.max(cpu)),
         "mission_start_ms": float(np.median(reads)),
         "bytes": sizes,
         "observed": observed,
@@ -211,10 +217,10 @@ def accuracy(args: argparse.Namespace) -> tuple[list[tuple[str, dict[str, float]
             (
                 name,
                 {
-                    "max |dl|": float(err.max()),
-                    "median |dl|": float(np.median(err)),
-                    "max |dl| / max(1, |l|)": float((err / scale).max()),
-                    "max |dp|": float(np.abs(p - ref_p)[:, observed].max()),
+                    "max error of l": float(err.max()),
+                    "median error of l": float(np.median(err)),
+                    "max error / max(1, abs(l))": float((err / scale).max()),
+                    "max error of sigmoid(l)": float(np.abs(p - ref_p)[:, observed].max()),
                     "argmax differs (share of observed cells)": float(
                         np.mean(values.argmax(axis=0)[observed] != ref_class[observed])
                     ),
@@ -222,7 +228,7 @@ def accuracy(args: argparse.Namespace) -> tuple[list[tuple[str, dict[str, float]
             )
         )
     stats = {"max updates": int(hits.max()), "median updates": float(np.median(hits[observed]))}
-    stats["max |l|"] = float(np.abs(reference).max())
+    stats["max abs l"] = float(np.abs(reference).max())
     return rows, stats
 
 
@@ -242,21 +248,22 @@ def table(results: list[dict], components: list[dict], mib: float = 2**20) -> No
     def row(label: str, cells: list[str]) -> None:
         print(f"| {label} | " + " | ".join(cells) + " |")
 
-    row("median ms per fuse", [f"{r['median_ms']:.2f}" for r in results])
-    row("mean ms per fuse", [f"{r['mean_ms']:.2f}" for r in results])
-    row("worst ms per fuse", [f"{r['worst_ms']:.1f}" for r in results])
+    row("median ms per fuse (wall)", [f"{r['median_ms']:.2f}" for r in results])
+    row("median ms per fuse (CPU)", [f"{r['cpu_median_ms']:.2f}" for r in results])
+    row("mean ms per fuse (wall / CPU)", [f"{r['mean_ms']:.2f} / {r['cpu_mean_ms']:.2f}" for r in results])
+    row("worst ms per fuse (wall / CPU)", [f"{r['worst_ms']:.1f} / {r['cpu_worst_ms']:.1f}" for r in results])
     keys = ["resample", "log-odds", "tile allocation", "running mean", "counts"]
     for key in keys:
         cells = []
         for c in components:
             comp = dict(c["components_ms"])
             if c["variant"] != "before":  # the tiled map's running mean is what the other timers leave
-                comp["running mean"] = c["mean_ms"] - sum(v for k, v in comp.items() if k != "tile allocation")
+                comp["running mean"] = c["cpu_mean_ms"] - sum(v for k, v in comp.items() if k != "tile allocation")
                 comp["log-odds"] = comp.get("log-odds", 0.0) - comp.get("tile allocation", 0.0)
             cells.append(f"{comp[key]:.2f}" if key in comp else "-")
-        row(f"&nbsp; {key} (mean ms, instrumented run)", cells)
-    row("map construction ms", [f"{r['construct_ms']:.0f}" for r in results])
-    row("mission start: objective block sums ms", [f"{r['mission_start_ms']:.0f}" for r in results])
+        row(f"&nbsp; {key} (mean CPU ms, instrumented run)", cells)
+    row("map construction CPU ms", [f"{r['construct_ms']:.0f}" for r in results])
+    row("mission start: objective block sums CPU ms", [f"{r['mission_start_ms']:.0f}" for r in results])
     for layer in results[0]["bytes"]:
         row(f"{layer} MiB", [f"{r['bytes'][layer] / mib:.1f}" for r in results])
     row("map layers, total MiB", [f"{sum(r['bytes'].values()) / mib:.1f}" for r in results])
@@ -300,8 +307,9 @@ def main() -> None:
     rows, stats = accuracy(args)
     print(
         f"\nAccumulated error against float64: {args.accuracy_images} confident predictions at random "
-        f"{args.accuracy_footprint}-cell footprints on a {args.accuracy_cells}-cell map ({stats['median updates']:.0f} "
-        f"updates per observed cell in the median, {stats['max updates']} at most; |l| up to {stats['max |l|']:.0f})\n"
+        f"{args.accuracy_footprint}-cell footprints on a {args.accuracy_cells}-cell map "
+        f"({stats['median updates']:.0f} updates per observed cell in the median, {stats['max updates']} at most; "
+        f"abs(l) up to {stats['max abs l']:.0f})\n"
     )
     keys = list(rows[0][1])
     print("| log-odds | " + " | ".join(keys) + " |")

@@ -2,12 +2,14 @@
 
 Layers on a :class:`~ippal.mapping.grid.Grid` of H x W cells:
 
-* ``logodds`` (K, H, W) float32: an independent binary occupancy filter per class with uniform
-  prior p0 = 1/K: ``l <- l + logit(p) - logit(p0)`` (eq. 4).
+* ``logodds`` (K, H, W) float32 (or float16), stored as lazily allocated tiles
+  (:class:`~ippal.mapping.tiles.TiledLayers`): an independent binary occupancy filter per class with
+  uniform prior p0 = 1/K: ``l <- l + logit(p) - logit(p0)`` (eq. 4); never-touched tiles hold l0.
 * ``means[name]`` (H, W) float32: maximum-likelihood running mean of an acquisition score over the
   hits, ``mu <- mu + (z - mu) / H`` (eq. 5); 0 where never observed.
-* ``hits`` H (H, W) int32: how often a cell was observed (mapped images, training or not).
-* ``train_counts`` T (H, W) int32: how often a cell lies in a *training* image.
+* ``hits`` H (H, W) uint8 (promoted to uint16 / uint32 when needed): how often a cell was observed
+  (mapped images, training or not).
+* ``train_counts`` T (H, W), same dtypes: how often a cell lies in a *training* image.
 
 A prediction at image resolution is resampled onto the footprint's cells (area averaging when the
 cells are coarser than the image pixels, bilinear otherwise), so every cell gets exactly one update
