@@ -135,13 +135,20 @@ def run_variant(args: argparse.Namespace) -> dict:
         instrument(tmap, timer)
     rng = np.random.default_rng(args.seed)
     fp = args.footprint_cells * args.cell_m
-    times, cpu = [], []
+    times, cpu, no_new_tile = [], [], []
+
+    def tiles() -> int:
+        return tmap.logodds.tiles_allocated if isinstance(tmap, TerrainMap) else 0
+
     for _ in range(args.images):
         _, obs = random_observation(grid, args.classes, rng, fp)
+        allocated = tiles()
         start, start_cpu = time.perf_counter(), time.thread_time()
         tmap.fuse(obs)
         cpu.append((time.thread_time() - start_cpu) * 1000)
         times.append((time.perf_counter() - start) * 1000)
+        if tiles() == allocated:
+            no_new_tile.append(cpu[-1])
     reads = []
     for _ in range(3):
         start = time.thread_time()
@@ -158,6 +165,8 @@ def run_variant(args: argparse.Namespace) -> dict:
         "cpu_median_ms": float(np.median(cpu)),
         "cpu_mean_ms": float(np.mean(cpu)),
         "cpu_worst_ms": float(np.max(cpu)),
+        "cpu_no_new_tile_ms": float(np.median(no_new_tile)) if no_new_tile else float("nan"),
+        "no_new_tile": len(no_new_tile),
         "mission_start_ms": float(np.median(reads)),
         "bytes": sizes,
         "observed": observed,
@@ -250,6 +259,10 @@ def table(results: list[dict], components: list[dict], mib: float = 2**20) -> No
 
     row("median ms per fuse (wall)", [f"{r['median_ms']:.2f}" for r in results])
     row("median ms per fuse (CPU)", [f"{r['cpu_median_ms']:.2f}" for r in results])
+    row(
+        "median CPU ms of fuses that allocated no tile (how many)",
+        [f"{r['cpu_no_new_tile_ms']:.2f} ({r['no_new_tile']})" for r in results],
+    )
     row("mean ms per fuse (wall / CPU)", [f"{r['mean_ms']:.2f} / {r['cpu_mean_ms']:.2f}" for r in results])
     row("worst ms per fuse (wall / CPU)", [f"{r['worst_ms']:.1f} / {r['cpu_worst_ms']:.1f}" for r in results])
     keys = ["resample", "log-odds", "tile allocation", "running mean", "counts"]
