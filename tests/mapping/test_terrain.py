@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from ippal.mapping.grid import CellRect, Grid
+from ippal.core.errors import ConfigError
+from ippal.mapping.grid import CellRect, Grid, MappingConfig
 from ippal.mapping.sums import SummedArea
 from ippal.mapping.terrain import (
     PROB_CLIP,
@@ -276,3 +277,5 @@ def test_loaded_map_reads_like_the_file_and_stays_sparse(tmp_path):
     assert back.hits.dtype == np.uint8 and int(back.hits.sum()) == 40 * 50
     with pytest.raises(ValueError, match="logodds_dtype must be float32 or float16"):
         TerrainMap(grid, 3, logodds_dtype="float64")
+    with pytest.raises(ConfigError, match="logodds_dtype"):
+        MappingConfig(logodds_dtype="float64")

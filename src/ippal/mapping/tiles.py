@@ -23,9 +23,9 @@ import numpy as np
 from ippal.mapping.grid import CellRect
 
 TILE_CELLS = 128
-"""Default tile side in cells: 1/3 of a paper-scale footprint (400 cells), so the allocated area
-exceeds the observed area by little (about 1.35x after 200 random footprints, see docs/benchmarks.md)
-while a footprint touches at most 16 tiles."""
+"""Default tile side in cells, about 1/3 of a paper-scale footprint (400 cells): the allocated area
+exceeds the observed area by 1.34x after 200 random footprints (docs/benchmarks.md) while a footprint
+touches 16 tiles (25 at most)."""
 
 
 class TiledLayers:
