@@ -98,6 +98,8 @@ inference:
   samples: 8
   chunk_size: 64
   device: cpu
+  precision: bf16-mixed
+  channels_last: true
 pretrain:
   seed: 0
   train:
@@ -113,7 +115,8 @@ pretrain:
     class_weighting: inverse_sqrt
     accelerator: cpu
     devices: 1
-    precision: 32-true
+    precision: bf16-mixed
+    channels_last: true
     val_batch_size: 64
 train:
   batch_size: 8
@@ -128,7 +131,8 @@ train:
   class_weighting: inverse_sqrt
   accelerator: cpu
   devices: 1
-  precision: 32-true
+  precision: bf16-mixed
+  channels_last: true
   val_batch_size: 64
 tracking:
   enabled: true

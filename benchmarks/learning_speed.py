@@ -1,16 +1,19 @@
 """Training and inference speed of the segmentation networks on this machine (CPU, or a GPU if present).
 
 Measures images per second for a training step (forward, weighted cross-entropy, backward, AdamW) and
-for inference (one deterministic pass; MC dropout with T samples batched vs T passes one at a time),
-for the CPU defaults (64 px) and the paper scale (full-width ERFNet, 400 px). Prints a Markdown table;
-results are recorded in docs/benchmarks.md.
+for inference (one deterministic pass; MC dropout with T samples through ``predict``, which batches the
+T copies and computes the dropout-free prefix once per image, vs T full passes one at a time), for the
+CPU defaults (64 px) and the paper scale (full-width ERFNet, 400 px), under each compute setting of
+conf/compute/ (``fp32``: float32, NCHW; ``bf16``: bfloat16 autocast, channels-last). Prints a Markdown
+table; results are recorded in docs/benchmarks.md.
 
-Usage: python benchmarks/learning_speed.py [--device cpu|cuda] [--seconds 3]
+Usage: python benchmarks/learning_speed.py [--device cpu|cuda] [--seconds 3] [--compute fp32 bf16] [--small]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 
 import torch
@@ -47,45 +50,79 @@ def main() -> None:
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--samples", type=int, default=8)
+    parser.add_argument("--compute", nargs="+", choices=sorted(COMPUTE), default=sorted(COMPUTE, reverse=True))
+    parser.add_argument("--small", action="store_true", help="only the 64 px rows")
     args = parser.parse_args()
     device = torch.device(args.device)
     sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
     print(f"device {device} ({torch.get_num_threads()} threads), MC dropout T = {args.samples}\n")
-    print("| network | image px | batch | train img/s | infer img/s | MC batched img/s | MC one pass at a time img/s |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| network | image px | batch | compute | train img/s | infer img/s | MC (predict) img/s "
+        "| MC one full pass at a time img/s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for name, make, size, batch in CONFIGS:
-        row = measure(make, size, batch, args.samples, args.seconds, device, sync)
-        print(f"| {name} | {size} | {batch} | " + " | ".join(f"{v:.1f}" for v in row) + " |", flush=True)
+        if args.small and size > 64:
+            continue
+        for compute in args.compute:
+            precision, channels_last = COMPUTE[compute]
+            row = measure(make, size, batch, args.samples, args.seconds, device, sync, precision, channels_last)
+            cells = " | ".join(f"{v:.1f}" for v in row)
+            print(f"| {name} | {size} | {batch} | {compute} | {cells} |", flush=True)
 
 
-def measure(make, size: int, batch: int, samples: int, seconds: float, device: torch.device, sync) -> list[float]:
-    """Images/s: training step, inference, MC dropout batched, MC dropout one pass at a time."""
+COMPUTE = {"fp32": ("32-true", False), "bf16": ("bf16-mixed", True)}
+"""The options of conf/compute/: (precision, channels_last)."""
+
+
+def measure(
+    make,
+    size: int,
+    batch: int,
+    samples: int,
+    seconds: float,
+    device: torch.device,
+    sync,
+    precision: str = "32-true",
+    channels_last: bool = False,
+) -> list[float]:
+    """Images/s: training step, inference, MC dropout through ``predict``, MC one full pass at a time."""
     torch.manual_seed(0)
-    net = make().to(device)
+    layout = torch.channels_last if channels_last else torch.contiguous_format
+    net = make().to(device).to(memory_format=layout)
     opt = torch.optim.AdamW(net.parameters(), 1e-3)
-    x = torch.rand(batch, 3, size, size, device=device)
+    x = torch.rand(batch, 3, size, size, device=device).contiguous(memory_format=layout)
     y = torch.randint(0, 6, (batch, size, size), device=device)
     w = torch.ones(6, device=device)
 
+    def cast():
+        if precision == "bf16-mixed":
+            return torch.autocast(device.type, dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
     def step():
         net.train()
-        loss = F.cross_entropy(net(x), y, weight=w)
+        with cast():
+            loss = F.cross_entropy(net(x).float(), y, weight=w)
         opt.zero_grad()
         loss.backward()
         opt.step()
 
     train = batch / timed(step, seconds, sync)
     net.eval()
-    with torch.inference_mode():
+    with torch.inference_mode(), cast():
         infer = batch / timed(lambda: net(x), seconds, sync)
     images = (torch.rand(batch, size, size, 3) * 255).to(torch.uint8).numpy()
-    cfg = InferenceConfig("mc_dropout", samples=samples, chunk_size=batch * samples)
+    cfg = InferenceConfig(
+        "mc_dropout", samples=samples, chunk_size=batch * samples, precision=precision, channels_last=channels_last
+    )
     batched = batch / timed(lambda: predict([net], images, cfg, BALD.needs, device=device), seconds, sync)
+    net.to(memory_format=layout)  # predict hands the network back in the standard layout
 
     def sequential():
-        with torch.inference_mode(), mc_dropout_mode(net):
+        with torch.inference_mode(), mc_dropout_mode(net), cast():
             for _ in range(samples):
-                torch.softmax(net(x), 1)
+                torch.softmax(net(x).float(), 1)
 
     return [train, infer, batched, batch / timed(sequential, seconds, sync)]
 

@@ -126,3 +126,68 @@ def test_sample_count_per_method():
     assert sample_count(InferenceConfig("deterministic"), 3) == 1
     assert sample_count(InferenceConfig("mc_dropout", samples=5), 1) == 5
     assert sample_count(InferenceConfig("ensemble"), 3) == 3
+
+
+# --------------------------------------------------------------------------- compute settings
+from ippal.learning.erfnet import ERFNet  # noqa: E402
+
+
+class _Opaque(torch.nn.Module):
+    """The same network without ``mc_prefix``: MC dropout runs full passes."""
+
+    def __init__(self, inner: torch.nn.Module) -> None:
+        super().__init__()
+        self.inner = inner
+
+    def forward(self, x):
+        return self.inner(x)
+
+
+@pytest.mark.parametrize("make", [lambda: UNet(4, 8, 0.3), lambda: ERFNet(4, 0.25, 0.3)], ids=["unet", "erfnet"])
+def test_mc_prefix_runs_once_per_image_and_draws_the_masks_of_full_passes(make):
+    torch.manual_seed(0)
+    net = make().eval()
+    x = images(3, 32)
+    with torch.no_grad():
+        t = torch.rand(2, 3, 32, 32)
+        assert torch.equal(net.mc_suffix(net.mc_prefix(t)), net(t))
+    first = net.enc1 if isinstance(net, UNet) else net.encoder[0]
+    batches: list[int] = []
+    hook = first.register_forward_hook(lambda m, i, o: batches.append(i[0].shape[0]))
+    cfg = InferenceConfig("mc_dropout", samples=6, chunk_size=12)
+    torch.manual_seed(3)
+    cached = predict([net], x, cfg, Needs(mean_entropy=True))
+    hook.remove()
+    # 12 // 6 = 2 images per batch: the dropout-free first layer sees 2 + 1 images, not 18 copies.
+    assert batches == [2, 1]
+    torch.manual_seed(3)
+    full = predict([_Opaque(net)], x, cfg, Needs(mean_entropy=True))
+    torch.testing.assert_close(cached.probs, full.probs, atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(cached.mean_entropy, full.mean_entropy, atol=1e-5, rtol=1e-5)
+
+
+def test_channels_last_changes_only_rounding_and_restores_the_layout(net):
+    x = images(4, 32)
+    for method in ("deterministic", "mc_dropout"):
+        torch.manual_seed(5)
+        a = predict([net], x, InferenceConfig(method, samples=4))
+        torch.manual_seed(5)
+        b = predict([net], x, InferenceConfig(method, samples=4, channels_last=True))
+        torch.testing.assert_close(a.probs, b.probs, atol=1e-5, rtol=1e-4)
+    conv = next(m for m in net.modules() if isinstance(m, torch.nn.Conv2d))
+    assert conv.weight.is_contiguous(), "the network is handed back in the standard layout"
+
+
+def test_bf16_autocast_is_an_approximation_of_float32(net):
+    x = images(4, 32)
+    a = predict([net], x, InferenceConfig("deterministic"))
+    b = predict([net], x, InferenceConfig("deterministic", precision="bf16-mixed", channels_last=True))
+    assert b.probs.dtype == torch.float32
+    torch.testing.assert_close(b.probs.sum(1), torch.ones(4, 32, 32))
+    diff = (a.probs - b.probs).abs()
+    assert 0 < diff.max() < 0.05, "bfloat16 rounds (so it differs), by little"
+
+
+def test_unknown_precision_is_a_config_error():
+    with pytest.raises(ConfigError, match="precision"):
+        build(InferenceConfig, {"method": "deterministic", "precision": "fp8"}, "inference")

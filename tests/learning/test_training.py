@@ -225,3 +225,17 @@ def test_new_checkpoint_members_are_initialised_from_derived_seeds():
         expected = spec.build(2)
         for a, b in zip(member.parameters(), expected.parameters(), strict=True):
             torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_channels_last_bf16_training_learns_and_saves_the_standard_layout(data):
+    """The fast compute settings train (loss falls, validation mIoU above the untrained network's) and hand
+    back a network in the standard memory layout (checkpoints load anywhere)."""
+    train, val = _tiny(data, n_train=48, n_val=16)
+    cfg = TrainConfig(
+        batch_size=8, max_steps=30, val_every_steps=15, lr=5e-3, precision="bf16-mixed", channels_last=True
+    )
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=0)
+    before = evaluate_checkpoint(ck, val, InferenceConfig("deterministic"), 255)["miou"]
+    result = fit(ck, train, val, cfg, 255, seed=0, dropout=0.5)
+    assert result.steps == 30 and np.isfinite(result.best["miou"]) and result.best["miou"] > before
+    assert all(p.is_contiguous() for p in ck.members[0].parameters())

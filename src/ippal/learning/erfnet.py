@@ -111,6 +111,15 @@ class ERFNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.decode(self.encode(x))
 
+    def mc_prefix(self, x: torch.Tensor) -> torch.Tensor:
+        """The two downsamplers before the first (dropout) block, ``(B, c2, H/4, W/4)``: computed once per
+        image under MC dropout (:func:`ippal.learning.inference.mc_split`)."""
+        return self.encoder[:2](x)
+
+    def mc_suffix(self, state: torch.Tensor) -> torch.Tensor:
+        """Logits from :meth:`mc_prefix`'s output: ``mc_suffix(mc_prefix(x)) == forward(x)``."""
+        return self.decode(self.encoder[2:](state))
+
     def replace_classifier(self, num_classes: int) -> None:
         """A freshly initialised output layer for another class set (transfer to a new domain)."""
         cin = self.classifier.in_channels

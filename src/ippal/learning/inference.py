@@ -9,7 +9,7 @@ needs no second pass) and the encoder features.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -18,9 +18,11 @@ import torch
 from torch import nn
 
 from ippal.config.schema import check
+from ippal.learning.precision import warn_if_slow
 
 EPS = 1e-8
 Method = Literal["deterministic", "mc_dropout", "ensemble"]
+Precision = Literal["32-true", "bf16-mixed"]
 
 
 @dataclass(frozen=True)
@@ -34,6 +36,12 @@ class InferenceConfig:
     """Images x samples per forward batch; bounds memory at paper scale."""
     device: str = "cpu"
     """cpu, cuda, cuda:1, ... or auto (cuda when available)."""
+    precision: Precision = "32-true"
+    """``32-true``: float32 throughout; ``bf16-mixed``: convolutions under bfloat16 autocast (fast on CPUs
+    with AVX-512-BF16/AMX and on GPUs), softmax and statistics in float32. Changes results (rounding)."""
+    channels_last: bool = False
+    """Run the network in channels-last memory layout (NHWC), which oneDNN convolves about twice as fast
+    on CPU. The same arithmetic in another order: results differ in the last bits of float32."""
 
     def __post_init__(self) -> None:
         check(
@@ -133,19 +141,71 @@ def mc_dropout_mode(model: nn.Module) -> Iterator[nn.Module]:
                 m.eval()
 
 
+@contextlib.contextmanager
+def compute_layout(members: Sequence[nn.Module], config: InferenceConfig) -> Iterator[None]:
+    """Members in channels-last layout for the duration (``config.channels_last``), then back."""
+    if not config.channels_last:
+        yield
+        return
+    for m in members:
+        m.to(memory_format=torch.channels_last)
+    try:
+        yield
+    finally:
+        for m in members:
+            m.to(memory_format=torch.contiguous_format)
+
+
+def autocast(config: InferenceConfig, device: torch.device) -> contextlib.AbstractContextManager:
+    """bfloat16 autocast on ``device`` for ``precision: bf16-mixed``; nothing for ``32-true``."""
+    warn_if_slow(config.precision, device.type, "inference.precision")
+    return torch.autocast(device.type, dtype=torch.bfloat16, enabled=config.precision == "bf16-mixed")
+
+
+def mc_split(model: nn.Module) -> tuple[Callable[[torch.Tensor], object], Callable[[object], torch.Tensor]]:
+    """(prefix, suffix) with ``suffix(prefix(x)) == model(x)``, the prefix free of dropout.
+
+    Networks that define ``mc_prefix`` / ``mc_suffix`` (the layers before their first dropout, and the
+    rest) let MC dropout compute the deterministic prefix once per image instead of once per sample;
+    for others the prefix is the identity.
+    """
+    prefix = getattr(model, "mc_prefix", None)
+    suffix = getattr(model, "mc_suffix", None)
+    if callable(prefix) and callable(suffix):
+        return prefix, suffix
+    return (lambda x: x), model
+
+
+def repeat_state(state: object, repeats: int) -> object:
+    """Each image's prefix output (a tensor or tuple of tensors, batch first) ``repeats`` times, adjacent."""
+    if isinstance(state, tuple):
+        return tuple(t.repeat_interleave(repeats, dim=0) for t in state)
+    assert isinstance(state, torch.Tensor)
+    return state.repeat_interleave(repeats, dim=0)
+
+
 def has_dropout(model: nn.Module) -> bool:
     return any(isinstance(m, nn.modules.dropout._DropoutNd) and m.p > 0 for m in model.modules())
 
 
 @torch.inference_mode()
 def _accumulate(
-    forward, x: torch.Tensor, repeats: int, chunk: int, with_entropy: bool
+    model: nn.Module,
+    x: torch.Tensor,
+    repeats: int,
+    chunk: int,
+    with_entropy: bool,
+    precision: contextlib.AbstractContextManager | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor | None]:
-    """Mean probabilities and (if ``with_entropy``) mean entropies of ``repeats`` passes of ``forward``.
+    """Mean probabilities and (if ``with_entropy``) mean entropies of ``repeats`` passes of ``model``.
 
     Each forward batch holds at most ``chunk`` images x repeats (the repeats of an image are adjacent,
-    so Dropout2d draws an independent mask for each).
+    so Dropout2d draws an independent mask for each). With several repeats the dropout-free prefix of
+    the network (:func:`mc_split`) runs once per image and only the rest once per sample: the masks
+    drawn, in order and shape, are those of full passes. ``precision`` wraps the forward passes
+    (:func:`autocast`); probabilities and statistics are float32.
     """
+    prefix, suffix = mc_split(model) if repeats > 1 else ((lambda t: t), model)
     images_per_batch = max(1, chunk // repeats)
     probs_out, entropy_out = [], []
     for start in range(0, x.shape[0], images_per_batch):
@@ -154,9 +214,13 @@ def _accumulate(
         repeats_per_pass = max(1, min(repeats, chunk // n))
         prob_sum: torch.Tensor | float = 0.0
         entropy_sum: torch.Tensor | float = 0.0
+        with precision if precision is not None else contextlib.nullcontext():
+            state = prefix(xs)
         for done in range(0, repeats, repeats_per_pass):
             r = min(repeats_per_pass, repeats - done)
-            p = torch.softmax(forward(xs.repeat_interleave(r, dim=0)).float(), dim=1)
+            with precision if precision is not None else contextlib.nullcontext():
+                logits = suffix(repeat_state(state, r))
+            p = torch.softmax(logits.float(), dim=1)
             p = p.view(n, r, *p.shape[1:])
             prob_sum = prob_sum + p.sum(1)
             if with_entropy:
@@ -195,22 +259,31 @@ def predict(
     for m in members:
         m.to(device)
     x = to_input(images, device)
+    if config.channels_last:
+        x = x.contiguous(memory_format=torch.channels_last)
     with_entropy = needs.mean_entropy
-    if config.method == "ensemble":
-        if len(members) < 2:
-            raise ValueError(f"inference method 'ensemble' needs at least 2 members, got {len(members)}")
-        sums = [_accumulate(m.eval(), x, 1, config.chunk_size, with_entropy) for m in members]
-        probs = sum(s[0] for s in sums) / len(members)
-        mean_entropy = sum(s[1] for s in sums) / len(members) if with_entropy else None
-    elif config.method == "mc_dropout":
-        model = members[0]
-        if not has_dropout(model):
-            raise ValueError("inference method 'mc_dropout' needs a network with dropout (model.dropout > 0)")
-        with mc_dropout_mode(model):
-            probs, mean_entropy = _accumulate(model, x, config.samples, config.chunk_size, with_entropy)
-    else:
-        probs, mean_entropy = _accumulate(members[0].eval(), x, 1, config.chunk_size, with_entropy)
-    features = encoder_features(members[0], x, config.chunk_size).cpu() if needs.features else None
+    chunk = config.chunk_size
+    with compute_layout(members, config):
+        if config.method == "ensemble":
+            if len(members) < 2:
+                raise ValueError(f"inference method 'ensemble' needs at least 2 members, got {len(members)}")
+            sums = [_accumulate(m.eval(), x, 1, chunk, with_entropy, autocast(config, device)) for m in members]
+            probs = sum(s[0] for s in sums) / len(members)
+            mean_entropy = sum(s[1] for s in sums) / len(members) if with_entropy else None
+        elif config.method == "mc_dropout":
+            model = members[0]
+            if not has_dropout(model):
+                raise ValueError("inference method 'mc_dropout' needs a network with dropout (model.dropout > 0)")
+            with mc_dropout_mode(model):
+                probs, mean_entropy = _accumulate(
+                    model, x, config.samples, chunk, with_entropy, autocast(config, device)
+                )
+        else:
+            probs, mean_entropy = _accumulate(members[0].eval(), x, 1, chunk, with_entropy, autocast(config, device))
+        features = None
+        if needs.features:
+            with autocast(config, device):
+                features = encoder_features(members[0], x, chunk).float().cpu()
     return Prediction(
         probs.cpu(), None if mean_entropy is None else mean_entropy.cpu(), features, sample_count(config, len(members))
     )

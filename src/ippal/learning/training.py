@@ -33,6 +33,7 @@ from ippal.core.imageset import ImageSet
 from ippal.core.seeding import derive_seed
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import Checkpoint
+from ippal.learning.precision import warn_if_slow
 from ippal.learning.progress import training_progress
 
 
@@ -69,7 +70,10 @@ class TrainConfig:
     """Lightning accelerator: cpu, gpu, auto."""
     devices: int = 1
     precision: str = "32-true"
-    """Lightning precision, e.g. 32-true or 16-mixed (GPU)."""
+    """Lightning precision: 32-true, bf16-mixed (CPUs with AVX-512-BF16/AMX, GPUs), 16-mixed (GPU)."""
+    channels_last: bool = False
+    """Train in channels-last memory layout (NHWC; oneDNN convolves it faster on CPU). Checkpoints are
+    saved in the standard layout either way; results differ in the last bits of float32."""
     val_batch_size: int = 64
 
     def __post_init__(self) -> None:
@@ -175,12 +179,16 @@ class SegmentationModule(pl.LightningModule):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.network(x)
 
+    def _layout(self, x: torch.Tensor) -> torch.Tensor:
+        return x.contiguous(memory_format=torch.channels_last if self.cfg.channels_last else torch.contiguous_format)
+
     def training_step(self, batch, batch_idx):
         x, y = batch
         x = x.permute(0, 3, 1, 2).float().div(255.0)
         y = y.long()
         if self.cfg.augment:
             x, y = _augment(x, y, self.gen)
+        x = self._layout(x)
         loss = F.cross_entropy(self.network(x), y, weight=self.loss_weights, ignore_index=self.ignore_index)
         if not torch.isfinite(loss):
             raise TrainingDiverged(
@@ -195,8 +203,8 @@ class SegmentationModule(pl.LightningModule):
 
     def validation_step(self, batch, batch_idx) -> None:
         x, y = batch
-        x = x.permute(0, 3, 1, 2).float().div(255.0)
-        probs = torch.softmax(self.network(x), 1)
+        x = self._layout(x.permute(0, 3, 1, 2).float().div(255.0))
+        probs = torch.softmax(self.network(x).float(), 1)
         self.metrics.update(probs, y)
 
     def on_validation_epoch_end(self) -> None:
@@ -276,6 +284,8 @@ def fit(
     if len(val_set) == 0:
         raise IppalError(f"{label}: the validation set is empty; model selection needs validation images")
     _quiet_lightning()
+    if cfg.accelerator == "cpu":
+        warn_if_slow(cfg.precision, "cpu", f"{label}: precision")
     started = time.perf_counter()
     weight_decay = cfg.weight_decay if cfg.weight_decay is not None else paper_weight_decay(dropout, len(train_set))
     x_train, y_train = torch.from_numpy(train_set.images), torch.from_numpy(train_set.labels)
@@ -286,6 +296,8 @@ def fit(
     class_names = list(checkpoint.classes)
     for k, network in enumerate(checkpoint.members):
         network.train()
+        if cfg.channels_last:
+            network.to(memory_format=torch.channels_last)
         # Lightning's seed_everything (Python, NumPy, torch: dropout masks) takes 32-bit seeds.
         pl.seed_everything(derive_seed(seed, "member", k, bits=32), workers=True, verbose=False)
         loader_gen = torch.Generator().manual_seed(derive_seed(seed, "member", k, "shuffle"))
@@ -343,7 +355,8 @@ def fit(
             if best_step is None:  # no validation check ran while fitting: keep the final weights
                 trainer.validate(module, val_loader, verbose=False)
                 best_step = int(trainer.global_step)
-        network.cpu().eval()  # checkpoints live on the CPU; inference moves them to its device
+        # Checkpoints live on the CPU in the standard layout; inference moves them to its device and layout.
+        network.cpu().to(memory_format=torch.contiguous_format).eval()
         steps += int(trainer.global_step)
         histories.append(history.summary())
         best_all.append(history.at_step(best_step))

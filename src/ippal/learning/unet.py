@@ -66,10 +66,25 @@ class UNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         z, (e1, e2, e3) = self._encode(x)
+        return self._decode(z, e1, e2, e3)
+
+    def _decode(self, z: torch.Tensor, e1: torch.Tensor, e2: torch.Tensor, e3: torch.Tensor) -> torch.Tensor:
         d3 = self.dec3(torch.cat([self.up3(z), e3], 1))
         d2 = self.dec2(torch.cat([self.up2(d3), e2], 1))
         d1 = self.dec1(torch.cat([self.up1(d2), e1], 1))
         return self.classifier(d1)
+
+    def mc_prefix(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The dropout-free levels: (e1 (B, base, H, W), e2 (B, 2 base, H/2, W/2)), computed once per image
+        under MC dropout (:func:`ippal.learning.inference.mc_split`)."""
+        e1 = self.enc1(x)
+        return e1, self.enc2(F.max_pool2d(e1, 2))
+
+    def mc_suffix(self, state: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+        """Logits from :meth:`mc_prefix`'s output: ``mc_suffix(mc_prefix(x)) == forward(x)``."""
+        e1, e2 = state
+        e3 = self.enc3(F.max_pool2d(e2, 2))
+        return self._decode(self.bottleneck(F.max_pool2d(e3, 2)), e1, e2, e3)
 
     def replace_classifier(self, num_classes: int) -> None:
         self.classifier = nn.Conv2d(self.classifier.in_channels, num_classes, 1)

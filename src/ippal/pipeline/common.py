@@ -37,9 +37,14 @@ def dropout_rate(params: DictConfig) -> float:
 
 
 def set_threads() -> None:
-    """Use every core for intra-op parallelism (the default on CPU may use fewer)."""
+    """Intra-op threads: ``OMP_NUM_THREADS`` when set (Ray, Slurm and parallel sweep jobs set it to the
+    job's share of the cores), else every core this process may run on."""
     import os
 
+    wanted = os.environ.get("OMP_NUM_THREADS", "").strip()
+    if wanted.isdigit() and int(wanted) >= 1:
+        torch.set_num_threads(int(wanted))
+        return
     torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1))
 
 

@@ -9,6 +9,7 @@ by a freshly initialised one for the target classes (as Cityscapes -> Potsdam in
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from pathlib import Path
@@ -21,13 +22,13 @@ from ippal.core.atomic import atomic_output_dir
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
 from ippal.core.seeding import derive_seed
-from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import new_checkpoint
 from ippal.learning.training import fit
 from ippal.pipeline.common import (
     constant_baseline,
     dropout_rate,
     evaluate_checkpoint,
+    inference_config,
     network_spec,
     set_threads,
     train_config,
@@ -66,7 +67,7 @@ def run(params: DictConfig, root: Path) -> dict:
             lightning_logger,
             label="pretrain",
         )
-        deterministic = InferenceConfig(method="deterministic")
+        deterministic = dataclasses.replace(inference_config(params), method="deterministic")
         own = evaluate_checkpoint(checkpoint, val_set, deterministic, source_classes.ignore_index)
         metrics = {
             "train_images": len(train_set),
