@@ -1,0 +1,95 @@
+"""Effect of a compute setting (conf/compute/) on what is learned: final test mIoU over seeds, paired.
+
+The per-seed results live in ``docs/benchmarks/compute/<setting>/s<seed>.json`` (each a sweep job's
+``metrics/summary.json``, committed). ``--collect`` copies them from finished sweep folders; without
+it the script prints, from the committed files only: per setting the mean final mIoU with its 95 %
+t-interval (ddof = 1), and the paired per-seed difference of every setting against the reference.
+
+Usage:
+    python benchmarks/compute_effect.py --collect fp32=sweeps/base_fp32 bf16=sweeps/bf16
+    python benchmarks/compute_effect.py [--reference fp32]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import statistics
+import sys
+from pathlib import Path
+
+from scipy import stats
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "compute"
+
+
+def collect(pairs: list[str]) -> None:
+    """Copy ``<job>/metrics/summary.json`` of every finished job of each ``setting=sweep folder``."""
+    for pair in pairs:
+        setting, _, folder = pair.partition("=")
+        if not folder:
+            sys.exit(f"--collect expects setting=sweep_folder, got {pair!r}")
+        found = 0
+        for summary in sorted(Path(folder).glob("*-s*/metrics/summary.json")):
+            seed = summary.parent.parent.name.rsplit("-s", 1)[1]
+            target = RESULTS / setting / f"s{seed}.json"
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(summary, target)
+            found += 1
+        print(f"{setting}: {found} finished jobs from {folder}")
+
+
+def load() -> dict[str, dict[int, float]]:
+    """{setting: {seed: final test mIoU}} from the committed results."""
+    out: dict[str, dict[int, float]] = {}
+    for folder in sorted(p for p in RESULTS.iterdir() if p.is_dir()):
+        out[folder.name] = {
+            int(f.stem[1:]): float(json.loads(f.read_text())["final"]["miou"]) for f in sorted(folder.glob("s*.json"))
+        }
+    return out
+
+
+def interval(values: list[float]) -> tuple[float, float]:
+    """Mean and half-width of the two-sided 95 % t-interval (ddof = 1); half-width nan for n < 2."""
+    mean = statistics.fmean(values)
+    if len(values) < 2:
+        return mean, math.nan
+    half = stats.t.ppf(0.975, len(values) - 1) * statistics.stdev(values) / math.sqrt(len(values))
+    return mean, float(half)
+
+
+def report(reference: str) -> None:
+    results = load()
+    if reference not in results:
+        sys.exit(f"no results for the reference setting {reference!r} in {RESULTS} (have: {sorted(results)})")
+    print("| setting | seeds | final test mIoU per seed | mean +- 95 % CI | paired difference to "
+          f"`{reference}` +- 95 % CI |")
+    print("|---|---|---|---|---|")
+    ref = results[reference]
+    for setting, per_seed in results.items():
+        mean, half = interval(list(per_seed.values()))
+        seeds = sorted(per_seed)
+        values = ", ".join(f"{per_seed[s]:.3f}" for s in seeds)
+        common = [s for s in seeds if s in ref]
+        if setting == reference or not common:
+            paired = "-"
+        else:
+            d_mean, d_half = interval([per_seed[s] - ref[s] for s in common])
+            paired = f"{d_mean:+.3f} +- {d_half:.3f} (n = {len(common)})"
+        print(f"| `{setting}` | {len(seeds)} | {values} | {mean:.3f} +- {half:.3f} | {paired} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--collect", nargs="+", metavar="SETTING=FOLDER", help="copy finished sweep jobs' results")
+    parser.add_argument("--reference", default="fp32", help="the setting differences are taken against")
+    args = parser.parse_args()
+    if args.collect:
+        collect(args.collect)
+    report(args.reference)
+
+
+if __name__ == "__main__":
+    main()
