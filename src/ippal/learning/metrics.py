@@ -43,6 +43,11 @@ class SegmentationMetrics:
             confidence = None
         else:
             confidence, pred = probs_t.float().max(dim=1)
+        # Count on the CPU: torch.bincount with weights (the calibration bins) has no deterministic CUDA
+        # kernel, and Lightning's deterministic=True refuses it when validation runs on a GPU. A no-op for
+        # CPU tensors (the same numbers as before).
+        target_t, pred = target_t.cpu(), pred.cpu()
+        confidence = None if confidence is None else confidence.cpu()
         valid = target_t != self.ignore_index
         t = target_t[valid]
         p = pred[valid]
