@@ -239,3 +239,18 @@ def test_channels_last_bf16_training_learns_and_saves_the_standard_layout(data):
     result = fit(ck, train, val, cfg, 255, seed=0, dropout=0.5)
     assert result.steps == 30 and np.isfinite(result.best["miou"]) and result.best["miou"] > before
     assert all(p.is_contiguous() for p in ck.members[0].parameters())
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_deterministic_cross_entropy_equals_the_fused_kernel(weighted):
+    """The GPU's loss (per-pixel losses, one sum) is the same mean as F.cross_entropy, ignore pixels
+    excluded and class weights applied."""
+    from ippal.learning.training import weighted_cross_entropy
+
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(3, 4, 8, 8, generator=g)
+    labels = torch.randint(0, 4, (3, 8, 8), generator=g)
+    labels[0, :3] = 255
+    weight = torch.tensor([0.5, 2.0, 1.0, 3.0]) if weighted else None
+    fused = torch.nn.functional.cross_entropy(logits, labels, weight=weight, ignore_index=255)
+    torch.testing.assert_close(weighted_cross_entropy(logits, labels, weight, 255), fused, rtol=1e-6, atol=1e-7)

@@ -131,6 +131,25 @@ def _quiet_lightning() -> None:
     os.environ.setdefault("LIGHTNING_DISABLE_TIPS", "1")
 
 
+def weighted_cross_entropy(
+    logits: torch.Tensor, labels: torch.Tensor, weight: torch.Tensor | None, ignore_index: int
+) -> torch.Tensor:
+    """``F.cross_entropy(logits, labels, weight, ignore_index)`` (mean over the weights of counted pixels)
+    from the per-pixel losses and one sum.
+
+    CUDA's mean-reduced 2-D cross-entropy has no deterministic kernel, and Lightning's
+    ``deterministic=True`` makes PyTorch refuse it; this formulation is deterministic everywhere and equals
+    it to rounding (``tests/learning/test_training.py``). Logits (B, K, H, W), labels (B, H, W).
+    """
+    per_pixel = F.cross_entropy(logits, labels, weight=weight, ignore_index=ignore_index, reduction="none")
+    valid = labels != ignore_index
+    if weight is None:
+        counted = valid.sum().to(per_pixel.dtype)
+    else:
+        counted = weight[labels.masked_fill(~valid, 0)].masked_fill(~valid, 0).sum()
+    return per_pixel.sum() / counted
+
+
 def _augment(x: torch.Tensor, y: torch.Tensor, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
     """Per-sample random horizontal flip and rotation by k * 90 degrees."""
     flips = torch.rand(x.shape[0], generator=gen) < 0.5
@@ -189,7 +208,11 @@ class SegmentationModule(pl.LightningModule):
         if self.cfg.augment:
             x, y = _augment(x, y, self.gen)
         x = self._layout(x)
-        loss = F.cross_entropy(self.network(x), y, weight=self.loss_weights, ignore_index=self.ignore_index)
+        logits = self.network(x)
+        if self.cfg.accelerator == "cpu":  # the fused kernel; bit-identical to earlier results on CPU
+            loss = F.cross_entropy(logits, y, weight=self.loss_weights, ignore_index=self.ignore_index)
+        else:
+            loss = weighted_cross_entropy(logits, y, self.loss_weights, self.ignore_index)
         if not torch.isfinite(loss):
             raise TrainingDiverged(
                 f"training loss is {loss.item()} at step {self.global_step} "
