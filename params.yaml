@@ -116,7 +116,7 @@ pretrain:
     class_weighting: inverse_sqrt
     accelerator: cpu
     devices: 1
-    precision: bf16-mixed
+    precision: 32-true
     channels_last: true
     val_batch_size: 64
 train:
@@ -132,7 +132,7 @@ train:
   class_weighting: inverse_sqrt
   accelerator: cpu
   devices: 1
-  precision: bf16-mixed
+  precision: 32-true
   channels_last: true
   val_batch_size: 64
 tracking:

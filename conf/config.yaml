@@ -12,5 +12,5 @@ defaults:
   - model: unet
   - acquisition: bald_mc
   - planner: cmaes
-  - compute: bf16        # bf16 + channels-last (fast on AVX-512-BF16/AMX CPUs); compute=fp32 elsewhere
+  - compute: fast        # float32 channels-last training, bf16 inference (AVX-512-BF16/AMX); compute=fp32 elsewhere
   - experiment: null      # presets in conf/experiment/ (e.g. experiment=tiny) override everything above
