@@ -64,8 +64,10 @@ def report(reference: str) -> None:
     results = load()
     if reference not in results:
         sys.exit(f"no results for the reference setting {reference!r} in {RESULTS} (have: {sorted(results)})")
-    print("| setting | seeds | final test mIoU per seed | mean +- 95 % CI | paired difference to "
-          f"`{reference}` +- 95 % CI |")
+    print(
+        "| setting | seeds | final test mIoU per seed | mean +- 95 % CI | paired difference to "
+        f"`{reference}` +- 95 % CI |"
+    )
     print("|---|---|---|---|---|")
     ref = results[reference]
     for setting, per_seed in results.items():

@@ -4,7 +4,8 @@ Measures images per second for a training step (forward, weighted cross-entropy,
 for inference (one deterministic pass; MC dropout with T samples through ``predict``, which batches the
 T copies and computes the dropout-free prefix once per image, vs T full passes one at a time), for the
 CPU defaults (64 px) and the paper scale (full-width ERFNet, 400 px), under each compute setting of
-conf/compute/ (``fp32``: float32, NCHW; ``bf16``: bfloat16 autocast, channels-last). Prints a Markdown
+conf/compute/ (``fp32``: float32, NCHW; ``fast``: float32 training and bfloat16 inference, channels-last; ``bf16``:
+bfloat16 autocast for both, channels-last). Prints a Markdown
 table; results are recorded in docs/benchmarks.md.
 
 Usage: python benchmarks/learning_speed.py [--device cpu|cuda] [--seconds 3] [--compute fp32 bf16] [--small]
@@ -50,7 +51,7 @@ def main() -> None:
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--seconds", type=float, default=3.0)
     parser.add_argument("--samples", type=int, default=8)
-    parser.add_argument("--compute", nargs="+", choices=sorted(COMPUTE), default=sorted(COMPUTE, reverse=True))
+    parser.add_argument("--compute", nargs="+", choices=sorted(COMPUTE), default=list(COMPUTE))
     parser.add_argument("--small", action="store_true", help="only the 64 px rows")
     args = parser.parse_args()
     device = torch.device(args.device)
@@ -65,14 +66,17 @@ def main() -> None:
         if args.small and size > 64:
             continue
         for compute in args.compute:
-            precision, channels_last = COMPUTE[compute]
-            row = measure(make, size, batch, args.samples, args.seconds, device, sync, precision, channels_last)
+            row = measure(make, size, batch, args.samples, args.seconds, device, sync, *COMPUTE[compute])
             cells = " | ".join(f"{v:.1f}" for v in row)
             print(f"| {name} | {size} | {batch} | {compute} | {cells} |", flush=True)
 
 
-COMPUTE = {"fp32": ("32-true", False), "bf16": ("bf16-mixed", True)}
-"""The options of conf/compute/: (precision, channels_last)."""
+COMPUTE = {
+    "fp32": ("32-true", "32-true", False),
+    "fast": ("32-true", "bf16-mixed", True),
+    "bf16": ("bf16-mixed", "bf16-mixed", True),
+}
+"""The options of conf/compute/: (training precision, inference precision, channels_last)."""
 
 
 def measure(
@@ -83,7 +87,8 @@ def measure(
     seconds: float,
     device: torch.device,
     sync,
-    precision: str = "32-true",
+    train_precision: str = "32-true",
+    infer_precision: str = "32-true",
     channels_last: bool = False,
 ) -> list[float]:
     """Images/s: training step, inference, MC dropout through ``predict``, MC one full pass at a time."""
@@ -95,14 +100,14 @@ def measure(
     y = torch.randint(0, 6, (batch, size, size), device=device)
     w = torch.ones(6, device=device)
 
-    def cast():
+    def cast(precision: str):
         if precision == "bf16-mixed":
             return torch.autocast(device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
     def step():
         net.train()
-        with cast():
+        with cast(train_precision):
             loss = F.cross_entropy(net(x).float(), y, weight=w)
         opt.zero_grad()
         loss.backward()
@@ -110,17 +115,18 @@ def measure(
 
     train = batch / timed(step, seconds, sync)
     net.eval()
-    with torch.inference_mode(), cast():
+    with torch.inference_mode(), cast(infer_precision):
         infer = batch / timed(lambda: net(x), seconds, sync)
     images = (torch.rand(batch, size, size, 3) * 255).to(torch.uint8).numpy()
+    chunk = batch * samples
     cfg = InferenceConfig(
-        "mc_dropout", samples=samples, chunk_size=batch * samples, precision=precision, channels_last=channels_last
+        "mc_dropout", samples=samples, chunk_size=chunk, precision=infer_precision, channels_last=channels_last
     )
     batched = batch / timed(lambda: predict([net], images, cfg, BALD.needs, device=device), seconds, sync)
     net.to(memory_format=layout)  # predict hands the network back in the standard layout
 
     def sequential():
-        with torch.inference_mode(), mc_dropout_mode(net), cast():
+        with torch.inference_mode(), mc_dropout_mode(net), cast(infer_precision):
             for _ in range(samples):
                 torch.softmax(net(x).float(), 1)
 
