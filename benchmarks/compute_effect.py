@@ -1,8 +1,9 @@
 """Effect of a compute setting (conf/compute/) on what is learned: final test mIoU over seeds, paired.
 
 The per-seed results live in ``docs/benchmarks/compute/<setting>/s<seed>.json`` (each a sweep job's
-``metrics/summary.json``, committed). ``--collect`` copies them from finished sweep folders; without
-it the script prints, from the committed files only: per setting the mean final mIoU with its 95 %
+``metrics/summary.json`` plus the best validation mIoU of each re-training, committed). ``--collect``
+copies them from finished sweep folders; without it the script prints, from the committed files only:
+per setting the mean final test mIoU (and the mean validation mIoU of the re-trainings) with its 95 %
 t-interval (ddof = 1), and the paired per-seed difference of every setting against the reference.
 
 Usage:
@@ -15,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 import statistics
 import sys
 from pathlib import Path
@@ -26,7 +26,8 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "compute
 
 
 def collect(pairs: list[str]) -> None:
-    """Copy ``<job>/metrics/summary.json`` of every finished job of each ``setting=sweep folder``."""
+    """Copy ``<job>/metrics/summary.json`` of every finished job of each ``setting=sweep folder``, with the
+    best validation mIoU of each re-trained model (``data/models/model_ii/metrics.json``, ii >= 1)."""
     for pair in pairs:
         setting, _, folder = pair.partition("=")
         if not folder:
@@ -36,18 +37,27 @@ def collect(pairs: list[str]) -> None:
             seed = summary.parent.parent.name.rsplit("-s", 1)[1]
             target = RESULTS / setting / f"s{seed}.json"
             target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(summary, target)
+            record = json.loads(summary.read_text())
+            models = sorted((summary.parent.parent / "data" / "models").glob("model_*/metrics.json"))[1:]
+            record["retrain_val_miou"] = [json.loads(m.read_text())["val"]["miou"] for m in models]
+            target.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
             found += 1
         print(f"{setting}: {found} finished jobs from {folder}")
 
 
-def load() -> dict[str, dict[int, float]]:
-    """{setting: {seed: final test mIoU}} from the committed results."""
+def load(key: str = "final") -> dict[str, dict[int, float]]:
+    """{setting: {seed: value}} from the committed results: ``final`` test mIoU, or ``retrain_val`` (the
+    mean over the re-trainings of their best validation mIoU)."""
     out: dict[str, dict[int, float]] = {}
     for folder in sorted(p for p in RESULTS.iterdir() if p.is_dir()):
-        out[folder.name] = {
-            int(f.stem[1:]): float(json.loads(f.read_text())["final"]["miou"]) for f in sorted(folder.glob("s*.json"))
-        }
+        values = {}
+        for f in sorted(folder.glob("s*.json")):
+            record = json.loads(f.read_text())
+            if key == "final":
+                values[int(f.stem[1:])] = float(record["final"]["miou"])
+            else:
+                values[int(f.stem[1:])] = statistics.fmean(record["retrain_val_miou"])
+        out[folder.name] = values
     return out
 
 
@@ -60,14 +70,13 @@ def interval(values: list[float]) -> tuple[float, float]:
     return mean, float(half)
 
 
-def report(reference: str) -> None:
-    results = load()
+def report(reference: str, key: str) -> None:
+    results = load(key)
     if reference not in results:
         sys.exit(f"no results for the reference setting {reference!r} in {RESULTS} (have: {sorted(results)})")
-    print(
-        "| setting | seeds | final test mIoU per seed | mean +- 95 % CI | paired difference to "
-        f"`{reference}` +- 95 % CI |"
-    )
+    what = "final test mIoU" if key == "final" else "mean best validation mIoU of the 10 re-trainings"
+    print(f"\n{what}:\n")
+    print(f"| setting | seeds | per seed | mean +- 95 % CI | paired difference to `{reference}` +- 95 % CI |")
     print("|---|---|---|---|---|")
     ref = results[reference]
     for setting, per_seed in results.items():
@@ -90,7 +99,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.collect:
         collect(args.collect)
-    report(args.reference)
+    report(args.reference, "final")
+    report(args.reference, "retrain_val")
 
 
 if __name__ == "__main__":
