@@ -99,8 +99,8 @@ inference:
   samples: 8
   chunk_size: 64
   device: cpu
-  precision: bf16-mixed
-  channels_last: true
+  precision: 32-true
+  channels_last: false
 pretrain:
   seed: 0
   train:
@@ -117,7 +117,7 @@ pretrain:
     accelerator: cpu
     devices: 1
     precision: 32-true
-    channels_last: true
+    channels_last: false
     val_batch_size: 64
 train:
   batch_size: 8
@@ -133,7 +133,7 @@ train:
   accelerator: cpu
   devices: 1
   precision: 32-true
-  channels_last: true
+  channels_last: false
   val_batch_size: 64
 tracking:
   enabled: true

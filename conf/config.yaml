@@ -12,5 +12,5 @@ defaults:
   - model: unet
   - acquisition: bald_mc
   - planner: cmaes
-  - compute: fast        # float32 channels-last training, bf16 inference (AVX-512-BF16/AMX); compute=fp32 elsewhere
+  - compute: fp32        # float32; compute=fast / bf16 are faster on AVX-512-BF16/AMX CPUs (docs/benchmarks.md)
   - experiment: null      # presets in conf/experiment/ (e.g. experiment=tiny) override everything above

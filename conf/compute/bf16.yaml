@@ -1,9 +1,10 @@
 # @package _global_
-# bfloat16 autocast and channels-last (NHWC) memory layout for pre-training, re-training and inference:
-# about 2x faster training and 4x faster inference on CPUs with AVX-512-BF16/AMX, but re-training in
-# bfloat16 learned measurably worse on the default world (validation and test mIoU over seeds in
-# docs/benchmarks.md), so the default is compute=fast (float32 training). Kept to reproduce that
-# measurement and for GPUs, where bfloat16 training is the usual choice.
+# bfloat16 autocast and channels-last (NHWC) layout for pre-training, re-training and inference: the
+# fastest setting on CPUs with AVX-512-BF16/AMX (re-training about 1.7x, inference about 2x faster in the
+# pipeline; docs/benchmarks.md#compute-settings). Over 3 seeds its re-trainings reached a lower
+# validation mIoU than compute=fp32 (0.55 vs 0.61, as compute=fast did; one pre-trained network per
+# setting, so not separated from that network's draw): an option, not the default. On GPUs bfloat16
+# training is the usual choice (Ampere and later).
 pretrain:
   train:
     precision: bf16-mixed

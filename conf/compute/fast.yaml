@@ -1,10 +1,10 @@
 # @package _global_
-# The default: float32 training in channels-last (NHWC) layout, and inference (missions, evaluation)
-# under bfloat16 autocast in channels-last layout. Training keeps float32 because bfloat16 training
-# measurably learned worse here (compute=bf16; docs/benchmarks.md), while bfloat16 inference is about
-# 4x faster on CPUs with AVX-512-BF16/AMX. Results differ from compute=fp32 by rounding (another draw of
-# the same method; its effect on final mIoU over seeds is in docs/benchmarks.md). On CPUs without
-# native bfloat16 use compute=fp32.
+# float32 training in channels-last (NHWC) layout, and inference (missions, evaluation) under bfloat16
+# autocast in channels-last layout: missions and evaluation about 1.5-2x faster on CPUs with
+# AVX-512-BF16/AMX, training no faster in the pipeline (docs/benchmarks.md#compute-settings). Over 3
+# seeds its re-trainings reached a lower validation mIoU than compute=fp32 (0.55 vs 0.61, one
+# pre-trained network per setting, so not separated from that network's draw): an option, not the
+# default. On CPUs without native bfloat16 it is slower, and a stage says so.
 pretrain:
   train:
     channels_last: true
