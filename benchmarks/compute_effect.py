@@ -4,7 +4,8 @@ The per-seed results live in ``docs/benchmarks/compute/<setting>/s<seed>.json`` 
 ``metrics/summary.json`` plus the best validation mIoU of each re-training, committed). ``--collect``
 copies them from finished sweep folders; without it the script prints, from the committed files only:
 per setting the mean final test mIoU (and the mean validation mIoU of the re-trainings) with its 95 %
-t-interval (ddof = 1), and the paired per-seed difference of every setting against the reference.
+t-interval (ddof = 1), the paired per-seed difference of every setting against the reference, and
+the seconds per job (measured on the idle 2-core machine, tracking off).
 
 Usage:
     python benchmarks/compute_effect.py --collect fp32=sweeps/base_fp32 bf16=sweeps/bf16
@@ -40,6 +41,8 @@ def collect(pairs: list[str]) -> None:
             record = json.loads(summary.read_text())
             models = sorted((summary.parent.parent / "data" / "models").glob("model_*/metrics.json"))[1:]
             record["retrain_val_miou"] = [json.loads(m.read_text())["val"]["miou"] for m in models]
+            job = summary.parent.parent / "job.json"
+            record["job_seconds"] = json.loads(job.read_text())["seconds"] if job.exists() else {}
             target.write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
             found += 1
         print(f"{setting}: {found} finished jobs from {folder}")
@@ -92,6 +95,27 @@ def report(reference: str, key: str) -> None:
         print(f"| `{setting}` | {len(seeds)} | {values} | {mean:.3f} +- {half:.3f} | {paired} |")
 
 
+def seconds_table() -> None:
+    """Median seconds per step kind of the jobs of each setting (their ``job.json``; shared stages excluded)."""
+    print(
+        "\nseconds per job (median over its seeds, robust to the one fp32 job that ran on a loaded machine; "
+        "tile_dataset and pretrain shared, not included):\n"
+    )
+    print("| setting | seeds | missions | labels | re-trainings | evaluate | job |")
+    print("|---|---|---|---|---|---|---|")
+    for folder in sorted(p for p in RESULTS.iterdir() if p.is_dir()):
+        jobs = [json.loads(f.read_text()).get("job_seconds", {}) for f in sorted(folder.glob("s*.json"))]
+        jobs = [j for j in jobs if j]
+        if not jobs:
+            continue
+        kinds = ("mission", "label", "retrain", "evaluate")
+        means = [
+            statistics.median(sum(v for k, v in j.items() if k.split("@")[0] == kind) for j in jobs) for kind in kinds
+        ]
+        cells = " | ".join(f"{m:.1f}" for m in means)
+        print(f"| `{folder.name}` | {len(jobs)} | {cells} | {sum(means):.1f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--collect", nargs="+", metavar="SETTING=FOLDER", help="copy finished sweep jobs' results")
@@ -101,6 +125,7 @@ def main() -> None:
         collect(args.collect)
     report(args.reference, "final")
     report(args.reference, "retrain_val")
+    seconds_table()
 
 
 if __name__ == "__main__":
