@@ -73,6 +73,12 @@ def interval(values: list[float]) -> tuple[float, float]:
     return mean, float(half)
 
 
+def pretrained(setting: str) -> str:
+    """The pre-trained network a setting's jobs share: ``<name>_pretrain<k>`` is pretrain.seed k, else 0.
+    Only settings on the same pre-trained network are paired."""
+    return setting.split("_pretrain", 1)[1] if "_pretrain" in setting else "0"
+
+
 def report(reference: str, key: str) -> None:
     results = load(key)
     if reference not in results:
@@ -87,7 +93,7 @@ def report(reference: str, key: str) -> None:
         seeds = sorted(per_seed)
         values = ", ".join(f"{per_seed[s]:.3f}" for s in seeds)
         common = [s for s in seeds if s in ref]
-        if setting == reference or not common:
+        if setting == reference or not common or pretrained(setting) != pretrained(reference):
             paired = "-"
         else:
             d_mean, d_half = interval([per_seed[s] - ref[s] for s in common])
