@@ -191,3 +191,10 @@ def test_bf16_autocast_is_an_approximation_of_float32(net):
 def test_unknown_precision_is_a_config_error():
     with pytest.raises(ConfigError, match="precision"):
         build(InferenceConfig, {"method": "deterministic", "precision": "fp8"}, "inference")
+
+
+def test_unknown_training_precision_is_a_config_error():
+    from ippal.learning.training import TrainConfig
+
+    with pytest.raises(ConfigError, match="precision"):
+        build(TrainConfig, {"precision": "fp8"}, "train")

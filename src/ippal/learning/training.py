@@ -36,6 +36,9 @@ from ippal.learning.models import Checkpoint
 from ippal.learning.precision import warn_if_slow
 from ippal.learning.progress import training_progress
 
+LIGHTNING_PRECISIONS = ("32-true", "bf16-mixed", "16-mixed", "bf16-true", "16-true", "64-true")
+"""Lightning's precision names that the training code supports (``Trainer(precision=...)``)."""
+
 
 class TrainingDiverged(IppalError):
     """The loss became NaN or infinite."""
@@ -82,6 +85,7 @@ class TrainConfig:
         check(self.val_every_steps >= 1, self, "val_every_steps", "a positive number of steps")
         check(self.patience >= 1, self, "patience", "at least 1 validation check")
         check(self.lr > 0, self, "lr", "a positive learning rate")
+        check(self.precision in LIGHTNING_PRECISIONS, self, "precision", f"one of {', '.join(LIGHTNING_PRECISIONS)}")
         check(self.weight_decay is None or self.weight_decay >= 0, self, "weight_decay", "null or >= 0")
 
 
