@@ -119,6 +119,8 @@ pretrain:
     precision: 32-true
     channels_last: false
     val_batch_size: 64
+    selection: best_val
+    ema_decay: null
 train:
   batch_size: 8
   max_steps: 300
@@ -135,6 +137,8 @@ train:
   precision: 32-true
   channels_last: false
   val_batch_size: 64
+  selection: best_val
+  ema_decay: null
 tracking:
   enabled: true
   uri: null

@@ -254,3 +254,39 @@ def test_deterministic_cross_entropy_equals_the_fused_kernel(weighted):
     weight = torch.tensor([0.5, 2.0, 1.0, 3.0]) if weighted else None
     fused = torch.nn.functional.cross_entropy(logits, labels, weight=weight, ignore_index=255)
     torch.testing.assert_close(weighted_cross_entropy(logits, labels, weight, 255), fused, rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "selection, ema_decay", [("last", None), ("last", 0.9), ("best_val", 0.9)], ids=["last", "last-ema", "best-ema"]
+)
+def test_kept_weights_are_the_validated_ones(data, selection, ema_decay):
+    """Whatever the selection and weight averaging, the network a fit returns scores on the validation set
+    exactly what its validation check recorded (with EMA, the averaged weights reach the kept checkpoint)."""
+    train, test = data
+    cfg = TrainConfig(
+        batch_size=16, max_steps=60, val_every_steps=20, patience=1, lr=5e-3, selection=selection, ema_decay=ema_decay
+    )
+    ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
+    result = fit(ck, train, test, cfg, 255, seed=1, dropout=0.5)
+    kept = evaluate_checkpoint(ck, test, InferenceConfig("deterministic"), 255)
+    assert kept["miou"] == pytest.approx(result.best["miou"], abs=1e-6)
+    if selection == "last":  # no early stopping: all steps run, the final check is the one kept
+        assert result.steps == 60 and result.best["step"] == 60
+        assert [h["step"] for h in result.history] == [20, 40, 60]
+
+
+def test_ema_weights_differ_from_the_raw_weights(data):
+    """The same seed and steps with and without averaging: the kept weights are not the raw ones."""
+    train, test = data
+    nets = []
+    for ema in (None, 0.9):
+        cfg = TrainConfig(batch_size=16, max_steps=30, val_every_steps=30, lr=5e-3, selection="last", ema_decay=ema)
+        ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
+        fit(ck, train, test, cfg, 255, seed=1, dropout=0.5)
+        nets.append(torch.cat([p.detach().flatten() for p in ck.members[0].parameters()]))
+    assert not torch.allclose(nets[0], nets[1])
+
+
+def test_bad_ema_decay_is_refused():
+    with pytest.raises(Exception, match="ema_decay"):
+        TrainConfig(ema_decay=1.0)

@@ -24,7 +24,7 @@ import lightning.pytorch as pl
 import numpy as np
 import torch
 import torch.nn.functional as F
-from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+from lightning.pytorch.callbacks import EarlyStopping, EMAWeightAveraging, ModelCheckpoint
 from torch import nn
 
 from ippal.config.schema import check
@@ -78,6 +78,15 @@ class TrainConfig:
     """Train in channels-last memory layout (NHWC; oneDNN convolves it faster on CPU). Checkpoints are
     saved in the standard layout either way; results differ in the last bits of float32."""
     val_batch_size: int = 64
+    selection: Literal["best_val", "last"] = "best_val"
+    """Which weights a fit keeps: ``best_val``, those of the validation check with the best mIoU (training
+    stops early after ``patience`` checks without a better one); ``last``, the weights at ``max_steps``
+    (no early stopping; the cosine schedule has annealed the learning rate by then). Picking the best of a
+    few noisy validation checks adds the check's noise to the model (docs/learning.md, retraining spread)."""
+    ema_decay: float | None = None
+    """None: no weight averaging; a number in (0, 1): validate and keep an exponential moving average of
+    the weights (decay per optimiser step; 0.98 averages over about the last 50 steps) instead of the raw
+    weights (Lightning's EMAWeightAveraging)."""
 
     def __post_init__(self) -> None:
         check(self.batch_size >= 1, self, "batch_size", "a positive batch size")
@@ -87,6 +96,7 @@ class TrainConfig:
         check(self.lr > 0, self, "lr", "a positive learning rate")
         check(self.precision in LIGHTNING_PRECISIONS, self, "precision", f"one of {', '.join(LIGHTNING_PRECISIONS)}")
         check(self.weight_decay is None or self.weight_decay >= 0, self, "weight_decay", "null or >= 0")
+        check(self.ema_decay is None or 0 < self.ema_decay < 1, self, "ema_decay", "null or a decay in (0, 1)")
 
 
 def class_weights(labels: np.ndarray, num_classes: int, ignore_index: int, mode: str) -> torch.Tensor | None:
@@ -351,14 +361,23 @@ def fit(
         history = ValidationHistory()
         with tempfile.TemporaryDirectory(prefix="ippal-best-") as best_dir:
             # Outside the project (DVC outputs must not see it); removed with the member's fit.
+            # With weight averaging the averaged weights (those validated) reach the checkpoint only through
+            # the callbacks' on_save_checkpoint, which Lightning skips for weights-only checkpoints.
             best_ckpt = ModelCheckpoint(
-                dirpath=best_dir, monitor="val/miou", mode="max", save_top_k=1, save_weights_only=True
+                dirpath=best_dir,
+                monitor="val/miou",
+                mode="max",
+                save_top_k=1,
+                save_weights_only=cfg.ema_decay is None,
             )
-            callbacks = [
-                history,
-                best_ckpt,
-                EarlyStopping(monitor="val/miou", mode="max", patience=cfg.patience, check_finite=False),
-            ]
+            callbacks: list[pl.Callback] = [history]
+            if cfg.ema_decay is not None:
+                callbacks.append(EMAWeightAveraging(decay=cfg.ema_decay))
+            if cfg.selection == "best_val":
+                callbacks += [
+                    best_ckpt,
+                    EarlyStopping(monitor="val/miou", mode="max", patience=cfg.patience, check_finite=False),
+                ]
             trainer = pl.Trainer(
                 max_steps=cfg.max_steps,
                 min_steps=cfg.min_steps,
@@ -369,7 +388,7 @@ def fit(
                 precision=cfg.precision,
                 logger=logger if logger is not None else False,
                 callbacks=[*callbacks, training_progress(label)],
-                enable_checkpointing=True,
+                enable_checkpointing=cfg.selection == "best_val",
                 enable_model_summary=False,
                 num_sanity_val_steps=0,
                 enable_progress_bar=True,  # drawn or logged by training_progress (ippal.core.progress decides)
@@ -378,9 +397,10 @@ def fit(
                 max_epochs=-1,
             )
             trainer.fit(module, train_loader, val_loader)
-            best_step = _load_best(module, best_ckpt)
-            if best_step is None:  # no validation check ran while fitting: keep the final weights
-                trainer.validate(module, val_loader, verbose=False)
+            best_step = _load_best(module, best_ckpt) if cfg.selection == "best_val" else None
+            if best_step is None:  # the final weights (selection "last", or no check ran while fitting)
+                if not any(r["step"] == trainer.global_step for r in history.records):
+                    trainer.validate(module, val_loader, verbose=False)
                 best_step = int(trainer.global_step)
         # Checkpoints live on the CPU in the standard layout; inference moves them to its device and layout.
         network.cpu().to(memory_format=torch.contiguous_format).eval()

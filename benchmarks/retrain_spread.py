@@ -1,0 +1,220 @@
+"""Spread of re-training one labelled set: how much test mIoU moves with the training seed alone.
+
+Re-trains the labelled sets of a finished run (``data/labelled/labelled_ii`` of its working copy, which
+``retrain@ii`` trained ``model_{ii+1}`` on) from its pre-trained network, once per seed, under a training
+config (the run's ``train`` section with ``key=value`` overrides), and evaluates each network on the
+test set with one pass (``deterministic``, the study evaluator) and with MC dropout (T = 8). One JSON per
+(variant, iteration, seed) in ``docs/benchmarks/retrain_spread/<variant>/``; a finished one is never run
+again, so an interrupted measurement resumes.
+
+Without ``--variant`` the script prints, from the committed files only, per variant: per iteration the
+mean test mIoU with its 95 % t-interval and the standard deviation over seeds, and the superset losses:
+for consecutive iterations i -> i + 1 (a superset of labelled images), over all seed pairs (the
+pipeline draws an independent seed per iteration), the share of pairs where i + 1 scores more than
+0.02 below i, and the mean loss.
+
+Usage:
+    python benchmarks/retrain_spread.py --variant baseline --run . --iterations 5 6 7 8 9 --seeds 0 1 2 3 4
+    python benchmarks/retrain_spread.py --variant steps600 train.max_steps=600 ...
+    python benchmarks/retrain_spread.py            # the tables
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import logging
+import math
+import statistics
+import sys
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "retrain_spread"
+DROP = 0.02
+
+logger = logging.getLogger("retrain_spread")
+
+
+def measure(run: Path, variant: str, overrides: list[str], iterations: list[int], seeds: list[int]) -> None:
+    """Re-train and evaluate every missing (iteration, seed) of ``variant``; write one JSON each."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    from ippal.core.atomic import atomic_write_text
+    from ippal.core.imageset import ImageSet
+    from ippal.core.seeding import derive_seed
+    from ippal.learning.inference import InferenceConfig
+    from ippal.learning.models import load_checkpoint
+    from ippal.learning.training import fit
+    from ippal.pipeline.common import dropout_rate, evaluate_checkpoint, network_spec, set_threads, train_config
+    from ippal.pipeline.layout import Layout
+
+    set_threads()
+    params = OmegaConf.load(run / "params.yaml")
+    for item in overrides:
+        key, _, value = item.partition("=")
+        OmegaConf.update(params, key, yaml.safe_load(value), force_add=True)
+    layout = Layout(run)
+    cfg = train_config(params, "train")
+    val = ImageSet.load(layout.set("val"), require_labels=True)
+    test = ImageSet.load(layout.set("test"), require_labels=True)
+    ignore = int(test.meta["classes"].get("ignore_index", 255))
+    lock = yaml.safe_load((run / "dvc.lock").read_text()) if (run / "dvc.lock").exists() else {}
+    out_dir = RESULTS / variant
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for iteration, seed in itertools.product(iterations, seeds):
+        target = out_dir / f"i{iteration:02d}_s{seed}.json"
+        if target.exists():
+            continue
+        labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
+        classes = labelled.meta["classes"]["names"]
+        checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
+        result = fit(
+            checkpoint,
+            labelled,
+            val,
+            cfg,
+            ignore,
+            derive_seed(seed, "retrain", iteration),
+            dropout_rate(params),
+            label=f"{variant} i{iteration} s{seed}",
+        )
+        record = {
+            "variant": variant,
+            "overrides": overrides,
+            "iteration": iteration,
+            "seed": seed,
+            "labelled_images": len(labelled),
+            "labelled_md5": _lock_md5(lock, f"data/labelled/labelled_{iteration:02d}"),
+            "steps": result.steps,
+            "best_step": result.best["step"],
+            "val_miou": result.best["miou"],
+            "seconds": round(result.seconds, 1),
+        }
+        for name, inference in (
+            ("deterministic", InferenceConfig(method="deterministic")),
+            ("mc8", InferenceConfig(method="mc_dropout", samples=8)),
+        ):
+            metrics = evaluate_checkpoint(
+                checkpoint, test, inference, ignore, seed=derive_seed(seed, "evaluate", iteration)
+            )
+            record[name] = {"miou": metrics["miou"], "per_class_iou": metrics["per_class_iou"]}
+        atomic_write_text(target, json.dumps(record, indent=2, sort_keys=True) + "\n")
+        logger.info(
+            f"{variant} i{iteration} s{seed}: {len(labelled)} images, {result.steps} steps, "
+            f"{result.seconds:.0f} s, test mIoU {record['deterministic']['miou']:.3f} (1 pass), "
+            f"{record['mc8']['miou']:.3f} (MC 8)"
+        )
+
+
+def _lock_md5(lock: dict, path: str) -> str | None:
+    """The md5 dvc.lock records for output ``path`` (which labelled set was re-trained)."""
+    for stage in lock.get("stages", {}).values():
+        for out in stage.get("outs", []):
+            if out.get("path") == path:
+                return out.get("md5")
+    return None
+
+
+def interval(values: list[float]) -> tuple[float, float]:
+    """Mean and half-width of the 95 % t-interval (ddof = 1)."""
+    from scipy import stats
+
+    mean = statistics.fmean(values)
+    if len(values) < 2:
+        return mean, math.nan
+    return mean, float(stats.t.ppf(0.975, len(values) - 1) * statistics.stdev(values) / math.sqrt(len(values)))
+
+
+def load() -> dict[str, dict[int, dict[int, dict]]]:
+    """{variant: {iteration: {seed: record}}} from the committed files."""
+    out: dict[str, dict[int, dict[int, dict]]] = {}
+    for folder in sorted(p for p in RESULTS.iterdir() if p.is_dir()) if RESULTS.exists() else []:
+        for f in sorted(folder.glob("i*_s*.json")):
+            r = json.loads(f.read_text())
+            out.setdefault(folder.name, {}).setdefault(r["iteration"], {})[r["seed"]] = r
+    return out
+
+
+def superset_losses(by_iteration: dict[int, dict[int, dict]], evaluator: str) -> tuple[int, int, float]:
+    """(pairs losing more than DROP, pairs, mean loss) over consecutive iterations and all seed pairs."""
+    losses = []
+    iterations = sorted(by_iteration)
+    for a, b in itertools.pairwise(iterations):
+        if b != a + 1:
+            continue
+        for ra, rb in itertools.product(by_iteration[a].values(), by_iteration[b].values()):
+            losses.append(ra[evaluator]["miou"] - rb[evaluator]["miou"])
+    if not losses:
+        return 0, 0, math.nan
+    return sum(loss > DROP for loss in losses), len(losses), statistics.fmean(losses)
+
+
+def report(evaluator: str) -> None:
+    data = load()
+    if not data:
+        sys.exit(f"no results in {RESULTS}; run with --variant first")
+    print(f"Test mIoU of re-training one labelled set with different seeds (evaluator: {evaluator})\n")
+    print("| variant | iteration | images | seeds | mean mIoU +- 95 % CI | sd | min-max | val mIoU | steps | s/run |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for variant, by_iteration in data.items():
+        for iteration, runs in sorted(by_iteration.items()):
+            values = [r[evaluator]["miou"] for r in runs.values()]
+            mean, half = interval(values)
+            sd = statistics.stdev(values) if len(values) > 1 else math.nan
+            first = next(iter(runs.values()))
+            print(
+                f"| {variant} | {iteration} | {first['labelled_images']} | {len(values)} | {mean:.3f} +- {half:.3f} "
+                f"| {sd:.3f} | {min(values):.3f}-{max(values):.3f} "
+                f"| {statistics.fmean(r['val_miou'] for r in runs.values()):.3f} "
+                f"| {statistics.fmean(r['steps'] for r in runs.values()):.0f} "
+                f"| {statistics.fmean(r['seconds'] for r in runs.values()):.0f} |"
+            )
+    print(f"\nSuperset losses: re-training on iteration i + 1's superset scoring > {DROP} below iteration i\n")
+    print("| variant | pairs losing > 0.02 | share | mean loss (i - (i+1)) | pooled sd over seeds |")
+    print("|---|---|---|---|---|")
+    for variant, by_iteration in data.items():
+        bad, pairs, mean_loss = superset_losses(by_iteration, evaluator)
+        sds = [
+            statistics.stdev([r[evaluator]["miou"] for r in runs.values()])
+            for runs in by_iteration.values()
+            if len(runs) > 1
+        ]
+        pooled = math.sqrt(statistics.fmean(s * s for s in sds)) if sds else math.nan
+        share = bad / pairs if pairs else math.nan
+        print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} |")
+    print("\nPer-class IoU sd over seeds (mean over iterations)\n")
+    classes = sorted(next(iter(next(iter(next(iter(data.values())).values())).values()))[evaluator]["per_class_iou"])
+    print("| variant | " + " | ".join(classes) + " |")
+    print("|---|" + "---|" * len(classes))
+    for variant, by_iteration in data.items():
+        cells = []
+        for name in classes:
+            sds = [
+                statistics.stdev([r[evaluator]["per_class_iou"][name] for r in runs.values()])
+                for runs in by_iteration.values()
+                if len(runs) > 1
+            ]
+            cells.append(f"{statistics.fmean(sds):.3f}" if sds else "-")
+        print(f"| {variant} | " + " | ".join(cells) + " |")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--variant", help="measure this variant (name of its results folder)")
+    parser.add_argument("overrides", nargs="*", help="key=value overrides of the params (train.max_steps=600)")
+    parser.add_argument("--run", type=Path, default=Path("."), help="working copy of a finished run")
+    parser.add_argument("--iterations", type=int, nargs="+", default=[5, 6, 7, 8, 9])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    parser.add_argument("--evaluator", choices=("deterministic", "mc8"), default="deterministic")
+    args = parser.parse_args(argv)
+    if args.variant:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
+        measure(args.run.resolve(), args.variant, args.overrides, args.iterations, args.seeds)
+    else:
+        report(args.evaluator)
+
+
+if __name__ == "__main__":
+    main()
