@@ -65,7 +65,15 @@ stages:
       - src/ippal/core/logs.py
       - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
-      - src/ippal/learning
+      - src/ippal/learning/__init__.py
+      - src/ippal/learning/erfnet.py
+      - src/ippal/learning/inference.py
+      - src/ippal/learning/metrics.py
+      - src/ippal/learning/models.py
+      - src/ippal/learning/precision.py
+      - src/ippal/learning/progress.py
+      - src/ippal/learning/training.py
+      - src/ippal/learning/unet.py
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py
@@ -124,6 +132,7 @@ stages:
         - src/ippal/world/world.py
         - data/world
         - data/sets/pretrain
+        - data/sets/test
         - data/models/${item.model_in}
         - data/labelled/${item.labelled_before}
       params:
@@ -135,6 +144,8 @@ stages:
         - acquisition
         - inference
         - model
+        - evaluation.signal_images
+        - evaluation.ece_bins
       outs:
         - data/missions/${item.mission}
       plots:
@@ -207,7 +218,15 @@ stages:
         - src/ippal/core/logs.py
         - src/ippal/core/progress.py
         - src/ippal/core/seeding.py
-        - src/ippal/learning
+        - src/ippal/learning/__init__.py
+        - src/ippal/learning/erfnet.py
+        - src/ippal/learning/inference.py
+        - src/ippal/learning/metrics.py
+        - src/ippal/learning/models.py
+        - src/ippal/learning/precision.py
+        - src/ippal/learning/progress.py
+        - src/ippal/learning/training.py
+        - src/ippal/learning/unet.py
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/common.py
@@ -246,7 +265,15 @@ stages:
       - src/ippal/core/logs.py
       - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
-      - src/ippal/learning
+      - src/ippal/learning/__init__.py
+      - src/ippal/learning/erfnet.py
+      - src/ippal/learning/inference.py
+      - src/ippal/learning/metrics.py
+      - src/ippal/learning/models.py
+      - src/ippal/learning/precision.py
+      - src/ippal/learning/progress.py
+      - src/ippal/learning/training.py
+      - src/ippal/learning/unet.py
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py
@@ -257,6 +284,7 @@ stages:
       - src/ippal/report/curves.py
       - src/ippal/tracking
       - data/models
+      - data/missions
       - data/sets/test
     params:
       - seed

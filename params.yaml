@@ -81,6 +81,7 @@ labelling:
 evaluation:
   inference: null
   ece_bins: 20
+  signal_images: 64
 uav:
   camera:
     altitude_m: 16.0

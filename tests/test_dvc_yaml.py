@@ -55,12 +55,14 @@ def test_paths_follow_the_layout(stages, project_root):
     assert outs("pretrain") == {p(layout.model(0))}
     for i in range(n):
         assert outs(f"mission@{i}") == {p(layout.mission(i)), p(layout.mission_pictures(i))}
-        assert {p(layout.model(i)), p(layout.labelled(i - 1)), p(layout.world)} <= deps(f"mission@{i}")
+        assert {p(layout.model(i)), p(layout.labelled(i - 1)), p(layout.world), p(layout.set("test"))} <= deps(
+            f"mission@{i}"
+        )
         assert outs(f"label@{i}") == {p(layout.labelled(i))}
         assert {p(layout.mission(i)), p(layout.labelled(i - 1))} <= deps(f"label@{i}")
         assert outs(f"retrain@{i}") == {p(layout.model(i + 1))}
         assert {p(layout.model(0)), p(layout.labelled(i)), p(layout.set("val"))} <= deps(f"retrain@{i}")
-    assert {p(layout.models), p(layout.set("test"))} <= deps("evaluate")
+    assert {p(layout.models), p(layout.missions), p(layout.set("test"))} <= deps("evaluate")
 
 
 def test_every_stage_runs_its_own_script(stages, project_root):

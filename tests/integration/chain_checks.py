@@ -17,7 +17,11 @@ from ippal.core.imageset import ImageSet
 from ippal.core.seeding import derive_seed
 from ippal.labelling.oracle import oracle_labels
 from ippal.learning.inference import predict
+from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import load_checkpoint
+from ippal.learning.signal import auroc
+from ippal.mission.perception import Perception
+from ippal.pipeline import mission
 from ippal.pipeline.common import inference_config
 from ippal.uav.camera import Camera, CameraConfig
 from ippal.world.world import World
@@ -41,7 +45,8 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
       at their poses (oracle mode);
     * ``evaluation.json`` has num_missions + 1 rows, row k trained on the images of missions 0..k-1
       (0, then strictly increasing), and the summary's final/pre-trained figures are its last/first rows;
-    * every row's mIoU and accuracy equal a recomputation from the saved checkpoint and test set.
+    * every row's mIoU and accuracy equal a recomputation from the saved checkpoint and test set;
+    * every mission's signal (:func:`assert_signal_consistent`) and its copy in the evaluation rows.
 
     Returns the evaluation rows.
     """
@@ -88,4 +93,61 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
         miou, accuracy = _miou_and_accuracy(labels, test.labels, checkpoint.num_classes, ignore)
         assert row["miou"] == pytest.approx(miou, abs=1e-6), (k, row["miou"], miou)
         assert row["accuracy"] == pytest.approx(accuracy, abs=1e-6), (k, row["accuracy"], accuracy)
+    assert_signal_consistent(root, params, rows, summary, missions)
     return rows
+
+
+def assert_signal_consistent(
+    root: Path, params: DictConfig, rows: list[dict], summary: dict, missions: list[ImageSet]
+) -> None:
+    """Each mission's ``signal`` in metrics.json, recomputed where its inputs allow; evaluate's copies.
+
+    * ``collected``: the pixels are the non-ignore pixels of the world's labels at the collected poses;
+    * ``test``: for functions without a feature database (whose state after the flight is not saved),
+      AUROC, ECE and error rate recomputed from the checkpoint, the first ``evaluation.signal_images``
+      test images and the stage's seed, with the exact (rank-based) AUROC;
+    * ``evaluation.json`` row k carries mission k's signal (the last model flies none: null), and the
+      summary the means over missions.
+    """
+    num_missions = int(params.num_missions)
+    world = World.load(root / "data/world")
+    camera = Camera(CameraConfig(**OmegaConf.to_container(params.uav.camera)))
+    ignore = world.classes.ignore_index
+    test = ImageSet.load(root / "data/sets/test", require_labels=True)
+    n_test = min(int(OmegaConf.select(params, "evaluation.signal_images", default=64)), len(test))
+    assert n_test > 0
+    test = test.subset(np.arange(n_test))
+    inference = inference_config(params)
+    bins = int(OmegaConf.select(params, "evaluation.ece_bins", default=20))
+    signals = []
+    for i in range(num_missions):
+        signal = json.loads((root / f"data/missions/mission_{i:02d}/metrics.json").read_text())["signal"]
+        signals.append(signal)
+        truth = oracle_labels(missions[i], world, camera).labels
+        assert signal["collected"]["pixels"] == int((truth != ignore).sum()) > 0, i
+        assert 0 <= signal["collected"]["error_rate"] <= 1 and 0 <= signal["collected"]["ece"] <= 1
+        assert signal["collected"]["auroc"] is None or 0 <= signal["collected"]["auroc"] <= 1
+        assert signal["test"]["pixels"] == int((test.labels != ignore).sum()), i
+        acquisition = mission.build_acquisition(params)
+        if acquisition.uses_feature_database:
+            assert 0 <= signal["test"]["auroc"] <= 1
+            continue
+        checkpoint = load_checkpoint(root / f"data/models/model_{i:02d}/model.pt")
+        perception = Perception(checkpoint, inference, acquisition, derive_seed(int(params.seed), "signal", i))
+        percepts = [
+            p for s in range(0, n_test, mission.BATCH) for p in perception.observe(test.images[s : s + mission.BATCH])
+        ]
+        probs = np.stack([p.probs for p in percepts])
+        scores = np.stack([p.scores for p in percepts])
+        valid = test.labels != ignore
+        wrong = probs.argmax(1) != test.labels
+        reference = SegmentationMetrics(checkpoint.num_classes, ignore, bins)
+        reference.update(probs, test.labels)
+        assert signal["test"]["auroc"] == pytest.approx(auroc(scores[valid], wrong[valid]), abs=1e-9), i
+        assert signal["test"]["ece"] == pytest.approx(reference.ece(), abs=1e-9), i
+        assert signal["test"]["error_rate"] == pytest.approx(wrong[valid].mean(), abs=1e-9), i
+    assert [r["signal"] for r in rows] == [*signals, None]
+    means = summary["signal"]
+    assert means["missions"] == num_missions
+    assert means["test_auroc"] == pytest.approx(np.mean([s["test"]["auroc"] for s in signals]))
+    assert means["collected_error_rate"] == pytest.approx(np.mean([s["collected"]["error_rate"] for s in signals]))

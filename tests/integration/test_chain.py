@@ -68,7 +68,7 @@ def test_repro_produces_metrics_and_plots(project):
     # The labelled sets, the curve's rows and every model's metrics agree with a recomputation.
     assert_chain_consistent(project, OmegaConf.load(project / "params.yaml"))
     shown = dvc(["metrics", "show", "--json"], project)
-    assert shown.returncode == 0 and "miou" in shown.stdout
+    assert shown.returncode == 0 and "miou" in shown.stdout and '"test_auroc"' in shown.stdout
     plots = dvc(["plots", "show", "-o", str(project / "plots_html")], project)
     assert plots.returncode == 0, plots.stderr
     html = (project / "plots_html" / "index.html").read_text()

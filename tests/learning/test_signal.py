@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from ippal.learning.metrics import SegmentationMetrics
-from ippal.learning.signal import UncertaintySignal, auroc, score_keys
+from ippal.learning.signal import UncertaintySignal, auroc
 
 
 def batch(scores, events, ignore=None, k=3):
@@ -29,7 +29,7 @@ def signal_of(scores, events, ignore=None):
     return s
 
 
-@pytest.mark.parametrize("exact", [True, False], ids=["exact", "histogram"])
+@pytest.mark.parametrize("exact", [True, False], ids=["function", "accumulator"])
 def test_closed_forms(exact):
     def value(scores, events):
         return auroc(np.asarray(scores), np.asarray(events)) if exact else signal_of(scores, events).auroc()
@@ -54,32 +54,25 @@ def test_ignore_pixels_are_left_out():
     assert r == {"auroc": 1.0, "ece": pytest.approx(abs(0.6 - 1 / 3)), "error_rate": pytest.approx(2 / 3), "pixels": 3}
 
 
-def test_keys_preserve_order():
-    values = np.array([-np.inf, -1e30, -3.0, -1e-30, 0.0, 1e-38, 1e-6, 0.5, 0.5000001, 1.0, 7.0, 1e30, np.inf])
-    keys = score_keys(values)
-    assert (np.diff(keys.astype(np.int64)) >= 0).all() and keys.max() < 2**20
-    assert score_keys(np.float32(-0.0)) == score_keys(np.float32(0.0))
-    assert score_keys(np.float32(1.0)) < score_keys(np.float32(1.001))  # 0.1 % apart: different bins
-
-
-@pytest.mark.parametrize("draw", ["lognormal", "uniform", "discrete"])
-def test_histogram_agrees_with_the_exact_value_on_random_data(draw):
+@pytest.mark.parametrize("draw", ["lognormal", "discrete"])
+def test_accumulation_over_batches_equals_the_pairwise_definition(draw):
     rng = np.random.default_rng(0)
-    n = 200_000
+    n = 3000
     events = rng.random(n) < 0.3
     if draw == "lognormal":  # BALD-like: many decades, errors a little higher
         scores = np.exp(rng.normal(-6 + 0.5 * events, 2.0))
-    elif draw == "uniform":
-        scores = np.clip(rng.random(n) + 0.1 * events, 0, 1)
     else:  # many exact ties (novelty is upsampled nearest: few distinct values)
-        scores = rng.integers(0, 50, n) / 50.0 + 0.02 * events
-    exact = auroc(scores.astype(np.float32), events)
+        scores = rng.integers(0, 20, n) / 20.0 + 0.05 * events
+    scores = scores.astype(np.float32)
+    pos, neg = scores[events][:, None], scores[~events][None, :]
+    pairwise = float(((pos > neg) + 0.5 * (pos == neg)).mean())  # P(error scores higher), ties one half
     s = UncertaintySignal(3)
-    for part in np.array_split(np.arange(n), 7):  # accumulated over batches
+    for part in np.array_split(np.arange(n), 7):
         s.update(*batch(scores[part], events[part]))
-    assert 0.52 < exact < 0.8
-    assert abs(s.auroc() - exact) <= s.auroc_error_bound() + 1e-12
-    assert abs(s.auroc() - exact) < 2e-4
+    assert 0.52 < pairwise < 0.8
+    assert s.auroc() == pytest.approx(pairwise, abs=1e-12) and auroc(scores, events) == pytest.approx(
+        pairwise, abs=1e-12
+    )
     assert s.pixels == n and s.compute()["error_rate"] == pytest.approx(events.mean())
 
 
@@ -100,8 +93,7 @@ def test_ece_and_error_rate_agree_with_the_segmentation_metrics():
     assert r["error_rate"] == pytest.approx(1 - expected["accuracy"], abs=1e-12)
     assert r["pixels"] == expected["pixels"] == 4 * 64 - 16
     wrong = (probs.argmax(1) != target)[target != 255].numpy()
-    exact = auroc(scores[target != 255].numpy(), wrong)
-    assert abs(r["auroc"] - exact) <= signal.auroc_error_bound() + 1e-12 and signal.auroc_error_bound() < 1e-3
+    assert r["auroc"] == pytest.approx(auroc(scores[target != 255].numpy(), wrong), abs=1e-12)
 
 
 def test_bad_input_is_reported():

@@ -13,16 +13,13 @@ ground truth is the ignore index are left out of everything.
 * ``ece``: the expected calibration error of the mean prediction, computed by
   :class:`~ippal.learning.metrics.SegmentationMetrics` (the same bins and definition as the test metrics).
 
-:func:`auroc` is exact (``scipy.stats.rankdata``). :class:`UncertaintySignal` accumulates over batches
-in a fixed histogram instead, so memory does not grow with the pixels (paper scale: 100 images of
-400 x 400 px are 16 M pixels per mission; the histogram is 2 x 2**20 counts, 16 MiB): each score is
-binned by the top 20 bits of its float32 pattern (sign, exponent and 11 mantissa bits, mapped so that
-the key order is the value order). The bins are logarithmic: a bin is at most 2**-11 (0.05 %) of the
-scores in it wide, at every magnitude, so BALD values of 1e-6 and of 1 are resolved alike and no range
-has to be known in advance. Scores in the
-same bin count as ties; the histogram AUROC differs from the exact one by at most
-:meth:`UncertaintySignal.auroc_error_bound` (half the fraction of misclassified/correct pairs sharing a
-bin), which tests/learning/test_signal.py checks against :func:`auroc` on random data.
+:func:`auroc` is exact (``scipy.stats.rankdata``), and :class:`UncertaintySignal` accumulates over
+batches by keeping the float32 score and the event of every valid pixel (5 bytes a pixel: 4 MB for 200
+images of 64 x 64 px, 80 MB at paper scale, 100 images of 400 x 400 px), so its AUROC is exact too.
+We tried a fixed histogram first (scores binned by the top 20 bits of their float32 pattern, a relative
+resolution of 2**-11): on the tiny chain the entropy of a barely trained network sits in a narrow band
+just below log K, many misclassified/correct pairs shared a bin and the AUROC was off by 0.013; a
+resolution that is fine enough everywhere costs as much memory as the scores themselves.
 """
 
 from __future__ import annotations
@@ -34,9 +31,6 @@ import torch
 from scipy.stats import rankdata
 
 from ippal.learning.metrics import SegmentationMetrics
-
-KEY_BITS = 20
-"""Bits of the float32 pattern kept as the histogram key (2**20 bins, 8 MiB of counts per event class)."""
 
 
 def auroc(scores: np.ndarray, events: np.ndarray) -> float:
@@ -57,28 +51,16 @@ def auroc(scores: np.ndarray, events: np.ndarray) -> float:
     return float(u / (positives * negatives))
 
 
-def score_keys(scores: np.ndarray) -> np.ndarray:
-    """Order-preserving histogram keys (uint32 in [0, 2**KEY_BITS)) of float ``scores``, any shape.
-
-    ``a < b`` implies ``key(a) <= key(b)``; equal scores get equal keys (-0.0 and 0.0 included).
-    """
-    s = np.ascontiguousarray(scores, dtype=np.float32) + np.float32(0.0)  # -0.0 + 0.0 = +0.0
-    bits = s.view(np.uint32)
-    negative = (bits >> np.uint32(31)).astype(bool)
-    ordered = np.where(negative, ~bits, bits | np.uint32(0x80000000))
-    return ordered >> np.uint32(32 - KEY_BITS)
-
-
 class UncertaintySignal:
     """Accumulates the AUROC of a score for misclassified pixels, the error rate and the ECE; see the module."""
 
     def __init__(self, num_classes: int, ignore_index: int = 255, ece_bins: int = 20) -> None:
         self.metrics = SegmentationMetrics(num_classes, ignore_index, ece_bins)
         self.ignore_index = int(ignore_index)
-        self.wrong = np.zeros(1 << KEY_BITS, np.int64)
-        """Misclassified pixels per score bin."""
-        self.right = np.zeros(1 << KEY_BITS, np.int64)
-        """Correctly classified pixels per score bin."""
+        self.scores: list[np.ndarray] = []
+        """Per batch: the float32 scores of its valid pixels."""
+        self.wrong: list[np.ndarray] = []
+        """Per batch: whether each valid pixel is misclassified."""
 
     def update(
         self, probs: np.ndarray | torch.Tensor, scores: np.ndarray | torch.Tensor, target: np.ndarray | torch.Tensor
@@ -101,29 +83,18 @@ class UncertaintySignal:
             raise ValueError(f"acquisition scores hold {int((~np.isfinite(s)).sum())} NaN or infinite values")
         # The same argmax as SegmentationMetrics, so that error_rate is 1 - its accuracy.
         wrong = (probs_t.float().max(dim=1).indices != target_t).numpy()[valid]
-        keys = score_keys(s)
-        self.wrong += np.bincount(keys[wrong], minlength=self.wrong.size)
-        self.right += np.bincount(keys[~wrong], minlength=self.right.size)
+        self.scores.append(s.astype(np.float32, copy=True))
+        self.wrong.append(wrong)
 
     @property
     def pixels(self) -> int:
-        return int(self.wrong.sum() + self.right.sum())
+        return int(sum(len(w) for w in self.wrong))
 
     def auroc(self) -> float:
-        """Histogram AUROC (ties within a bin count one half); NaN if no pixel or every pixel is wrong/right."""
-        n_wrong, n_right = float(self.wrong.sum()), float(self.right.sum())
-        if n_wrong == 0 or n_right == 0:
+        """Exact AUROC over every batch so far (:func:`auroc`); NaN if every pixel is wrong, or none is."""
+        if not self.scores:
             return math.nan
-        right = self.right.astype(np.float64)
-        right_below = np.cumsum(right) - right
-        return float(np.dot(self.wrong.astype(np.float64), right_below + 0.5 * right) / (n_wrong * n_right))
-
-    def auroc_error_bound(self) -> float:
-        """Largest possible |histogram AUROC - exact AUROC|: half the fraction of wrong/right pairs in one bin."""
-        n_wrong, n_right = float(self.wrong.sum()), float(self.right.sum())
-        if n_wrong == 0 or n_right == 0:
-            return math.nan
-        return float(0.5 * np.dot(self.wrong.astype(np.float64), self.right) / (n_wrong * n_right))
+        return auroc(np.concatenate(self.scores), np.concatenate(self.wrong))
 
     def compute(self) -> dict[str, float | int]:
         """``{"auroc", "ece", "error_rate", "pixels"}`` (NaN where undefined, e.g. no pixels)."""
@@ -131,6 +102,6 @@ class UncertaintySignal:
         return {
             "auroc": self.auroc(),
             "ece": self.metrics.ece(),
-            "error_rate": float(self.wrong.sum() / pixels) if pixels else math.nan,
+            "error_rate": float(sum(int(w.sum()) for w in self.wrong) / pixels) if pixels else math.nan,
             "pixels": pixels,
         }

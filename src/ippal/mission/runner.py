@@ -15,6 +15,7 @@ import numpy as np
 
 from ippal.core.errors import IppalError
 from ippal.core.progress import Progress
+from ippal.learning.signal import UncertaintySignal
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
@@ -75,8 +76,12 @@ def fly(
     unobserved_prior: float,
     sensor_rate_hz: float = 0.0,
     label: str = "mission",
+    signal: UncertaintySignal | None = None,
 ) -> FlightLog:
     """Fly one mission; fuses into ``tmap`` in place and returns the log.
+
+    ``signal``, if given, accumulates every collected image's prediction and acquisition scores as
+    perception made them in flight, against the world's labels at the imaged pose (the oracle's labels).
 
     Progress (:mod:`ippal.core.progress`): a bar over the flight-time budget (seconds flown of
     ``cfg.budget_s``, images collected) and a log line every minute, labelled ``label``.
@@ -98,6 +103,7 @@ def fly(
             unobserved_prior,
             sensor_rate_hz,
             progress,
+            signal,
         )
 
 
@@ -113,6 +119,7 @@ def _fly(
     unobserved_prior: float,
     sensor_rate_hz: float,
     progress: Progress,
+    signal: UncertaintySignal | None = None,
 ) -> FlightLog:
     log = FlightLog()
     pose = start_pose(cfg, camera, world)
@@ -121,8 +128,10 @@ def _fly(
     planner.reset(context)
     while True:
         budget -= cfg.capture_time_s
-        image, _, used = camera.capture(world, pose)
+        image, truth, used = camera.capture(world, pose)
         percept = perception.observe(image[None])[0]
+        if signal is not None:
+            signal.update(percept.probs[None], percept.scores[None], truth[None])
         rect = context.grid.footprint(used[0], used[1], footprint)
         tmap.fuse(Observation(rect, percept.probs, {score_name: percept.scores}, training=True))
         if perception.acquisition.uses_feature_database:  # a collected image is a training image

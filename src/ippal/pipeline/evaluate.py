@@ -2,8 +2,11 @@
 
 Outputs (small, kept in git for ``dvc metrics show`` / ``dvc exp show`` / ``dvc plots show``):
 
-* ``metrics/summary.json``: final and pre-trained test metrics, labelled images, area under the curve;
-* ``metrics/evaluation.json``: every iteration with per-class IoU and F1;
+* ``metrics/summary.json``: final and pre-trained test metrics, labelled images, area under the curve,
+  and the mean over missions of the acquisition score's signal (``signal.test_auroc``, ...);
+* ``metrics/evaluation.json``: every iteration with per-class IoU and F1, and ``signal``: what mission k
+  (flown with model k) measured of its acquisition score (:mod:`ippal.learning.signal`; null for the
+  last model, which flies no mission);
 * ``plots/active_learning.csv`` and ``plots/active_learning.png``: mIoU, accuracy, F1 and ECE
   against the number of labelled images; ``plots/per_class_iou.csv`` and ``.png``: IoU per class.
   The PNGs are what ``dvc plots show`` draws (they render offline, unlike DVC's Vega plots).
@@ -11,7 +14,8 @@ Outputs (small, kept in git for ``dvc metrics show`` / ``dvc exp show`` / ``dvc 
 The test set is predicted with ``evaluation.inference`` (null: the experiment's ``inference``).
 
 MLflow: the parent run gets the test metrics per number of labelled images (``test/miou``, ...),
-the final ones (``final/miou``, ...), the area under the curves, the curve and the results files,
+the final ones (``final/miou``, ...), the area under the curves, the mean signal (``signal/test_auroc``,
+...), the curve and the results files,
 and is ended FINISHED. ``data/tracking/evaluate.json`` (git-ignored, not in DVC's cache) records
 that this working copy's MLflow got them: a fresh clone lacks it, so ``dvc repro`` runs ``evaluate``
 there even though ``metrics/`` and ``plots/`` come from git, and the parent gets its results.
@@ -23,20 +27,23 @@ import csv
 import io
 import logging
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.params import section, typed_section
-from ippal.config.schema import check
 from ippal.core.atomic import atomic_write_bytes, atomic_write_text
 from ippal.core.imageset import ImageSet
-from ippal.core.jsonio import write_json
+from ippal.core.jsonio import read_json, write_json
 from ippal.core.seeding import derive_seed
-from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import load_checkpoint
-from ippal.pipeline.common import evaluate_checkpoint, inference_config, network_spec, set_threads
+from ippal.pipeline.common import (
+    EvaluationConfig,
+    evaluate_checkpoint,
+    inference_config,
+    network_spec,
+    set_threads,
+)
 from ippal.pipeline.layout import Layout
 from ippal.report.curves import area_under_curve, curve_figure_png, per_class_figure_png
 from ippal.tracking.runs import RunHandle, Tracker, experiment_key, tracked_step, tracker_for
@@ -44,20 +51,6 @@ from ippal.tracking.runs import RunHandle, Tracker, experiment_key, tracked_step
 logger = logging.getLogger(__name__)
 
 CURVE_KEYS = ("miou", "accuracy", "f1", "ece")
-
-
-@dataclass(frozen=True)
-class EvaluationConfig:
-    """The ``evaluation`` section."""
-
-    inference: InferenceConfig | None = None
-    """How the test set is predicted: null means the experiment's ``inference``; or e.g.
-    ``{method: deterministic}``."""
-    ece_bins: int = 20
-    """Confidence bins of the expected calibration error."""
-
-    def __post_init__(self) -> None:
-        check(self.ece_bins >= 2, self, "ece_bins", "at least 2 bins")
 
 
 def run(params: DictConfig, root: Path) -> dict:
@@ -77,7 +70,8 @@ def run(params: DictConfig, root: Path) -> dict:
         seed = derive_seed(int(section(params, "seed")), "evaluate", k)
         metrics = evaluate_checkpoint(checkpoint, test, inference, ignore, cfg.ece_bins, seed=seed)
         labelled = 0 if k == 0 else int(checkpoint.meta["train_images"])
-        rows.append({"iteration": k, "labelled_images": labelled, **metrics})
+        signal = mission_signal(layout, k) if k < num_missions else None
+        rows.append({"iteration": k, "labelled_images": labelled, **metrics, "signal": signal})
         logger.info(
             f"evaluate model {k:2d} ({labelled:4d} labelled images): mIoU {metrics['miou']:.3f}  "
             f"accuracy {metrics['accuracy']:.3f}  F1 {metrics['f1']:.3f}  ECE {metrics['ece']:.3f}"
@@ -90,6 +84,7 @@ def run(params: DictConfig, root: Path) -> dict:
         "auc": {k: area_under_curve(x, [r[k] for r in rows]) for k in CURVE_KEYS},
         "test_images": len(test),
         "inference": inference.method,
+        "signal": signal_summary([r["signal"] for r in rows]),
     }
     layout.metrics.mkdir(parents=True, exist_ok=True)
     layout.plots.mkdir(parents=True, exist_ok=True)
@@ -123,6 +118,28 @@ def run(params: DictConfig, root: Path) -> dict:
     return summary
 
 
+SIGNAL_KEYS = ("auroc", "ece", "error_rate")
+
+
+def mission_signal(layout: Layout, iteration: int) -> dict | None:
+    """The ``signal`` of mission ``iteration``'s metrics.json (flown with model ``iteration``); None if absent."""
+    return read_json(layout.mission(iteration) / "metrics.json").get("signal")
+
+
+def signal_summary(signals: list[dict | None]) -> dict[str, float | int]:
+    """Means over the missions that measured it: ``test_auroc``, ``collected_auroc``, ``test_ece``, ...
+
+    Undefined values (null: no misclassified or no correct pixel) are left out of a mean; a mean over
+    nothing is NaN (null in JSON).
+    """
+    out: dict[str, float | int] = {"missions": sum(s is not None for s in signals)}
+    for part in ("test", "collected"):
+        for key in SIGNAL_KEYS:
+            values = [s[part][key] for s in signals if s is not None and s.get(part) and s[part][key] is not None]
+            out[f"{part}_{key}"] = sum(values) / len(values) if values else math.nan
+    return out
+
+
 def tracking_record(params: DictConfig, logged: bool) -> dict:
     """What ``data/tracking/evaluate.json`` says: the results of this configuration reached MLflow.
 
@@ -148,6 +165,9 @@ def _log_results(
         run_handle.log_metrics(metrics, step=r["labelled_images"])
     per_step.append((0, {f"final/{k}": v for k, v in summary["final"].items()}))
     per_step.append((0, {f"auc/{k}": v for k, v in summary["auc"].items()}))
+    per_step.append(
+        (0, {f"signal/{k}": v for k, v in summary["signal"].items() if k != "missions" and math.isfinite(v)})
+    )
     # A re-run of evaluate into the same parent (data/ deleted, say) must not double every point.
     keys = {k for _, metrics in per_step for k in metrics}
     seen = {(k, m.step, m.value) for k in keys for m in tracker.client.get_metric_history(parent.run_id, k)}

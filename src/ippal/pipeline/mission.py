@@ -1,11 +1,16 @@
 """Step ``mission@i``: fly mission i with model i, collecting training images under the budget.
 
 Inputs: the world, model i, the labelled set before mission i (for the informed map prior, the
-training counts and the novelty database). Outputs ``data/missions/mission_ii/``:
+training counts and the novelty database), the first ``evaluation.signal_images`` test images (for the
+signal). Outputs ``data/missions/mission_ii/``:
 
 * ``collected/``: the images taken (unlabelled image set; poses in the manifest),
 * ``maps/``: the terrain map layers at the end of the mission,
-* ``path.json`` and ``metrics.json``: the flight log and its summary;
+* ``path.json`` and ``metrics.json``: the flight log and its summary; ``metrics.json``'s ``signal`` says
+  how well the acquisition score ranks the pixels the model misclassifies (AUROC), with the error rate,
+  the ECE and the pixels (:mod:`ippal.learning.signal`), on the ``collected`` images (as predicted in
+  flight, against the world's labels) and on the ``test`` subset (null if ``evaluation.signal_images``
+  is 0); MLflow gets them as ``signal/test_auroc``, ``signal/collected_ece``, ...;
 
 and ``data/pictures/mission_ii/``: the path over the orthomosaic, the map layers (and the informed
 prior), declared as DVC plots.
@@ -27,13 +32,15 @@ from ippal.core.atomic import atomic_output_dir
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
 from ippal.core.seeding import derive_seed, rng_for
-from ippal.learning.models import load_checkpoint
+from ippal.learning.inference import InferenceConfig
+from ippal.learning.models import Checkpoint, load_checkpoint
+from ippal.learning.signal import UncertaintySignal
 from ippal.mapping.grid import Grid, MappingConfig
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
 from ippal.mission.runner import FlightLog, fly
-from ippal.pipeline.common import inference_config, network_spec, set_threads
+from ippal.pipeline.common import EvaluationConfig, inference_config, network_spec, set_threads
 from ippal.pipeline.layout import Layout
 from ippal.planning.base import MissionContext, Planner
 from ippal.report.maps import map_picture, path_picture
@@ -174,8 +181,13 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
             prior_score,
             mapping_cfg.sensor_rate_hz,
             label=f"mission {iteration}",
+            signal=(collected_signal := _new_signal(params, world)),  # the collected images, as predicted in flight
         )
         metrics = _metrics(log, mission_cfg, len(earlier), database_images, tmap, layer)
+        metrics["signal"] = {
+            "collected": collected_signal.compute(),
+            "test": _test_signal(params, layout, world, checkpoint, inference, acquisition, seed, iteration),
+        }
         with atomic_output_dir(layout.mission(iteration)) as tmp:
             records = [
                 {
@@ -211,15 +223,71 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         timing = _timing(log)
         if run_handle is not None:
             run_handle.log_metrics(
-                {**{k: v for k, v in metrics.items() if isinstance(v, (int, float))}, **timing}, step=iteration
+                {
+                    **{k: v for k, v in metrics.items() if isinstance(v, (int, float))},
+                    **_flat_signal(metrics),
+                    **timing,
+                },
+                step=iteration,
             )
             run_handle.log_artifacts(layout.mission_pictures(iteration), "pictures")
     logger.info(
         f"mission {iteration}: {metrics['images']} images, {metrics['flight_time_s']:.0f} of "
         f"{mission_cfg.budget_s:.0f} s, path {metrics['path_length_m']:.0f} m, planning median "
-        f"{timing['plan_ms_median']:.2f} ms, max {timing['plan_ms_max']:.2f} ms; {log.stop_reason}"
+        f"{timing['plan_ms_median']:.2f} ms, max {timing['plan_ms_max']:.2f} ms; {log.stop_reason}; "
+        f"{layer} AUROC for misclassified pixels: collected {metrics['signal']['collected']['auroc']:.3f}, "
+        f"test {(metrics['signal']['test'] or {}).get('auroc', math.nan):.3f}"
     )
     return metrics
+
+
+def _new_signal(params: DictConfig, world: World) -> UncertaintySignal:
+    bins = typed_section(params, "evaluation", EvaluationConfig, required=False).ece_bins
+    return UncertaintySignal(world.classes.num_classes, world.classes.ignore_index, bins)
+
+
+def _test_signal(
+    params: DictConfig,
+    layout: Layout,
+    world: World,
+    checkpoint: Checkpoint,
+    inference: InferenceConfig,
+    acquisition: Acquisition,
+    seed: int,
+    iteration: int,
+) -> dict | None:
+    """The signal of the acquisition score on the first ``evaluation.signal_images`` test images (None if 0).
+
+    Predicted with the mission's model and inference (MC masks from ``derive_seed(seed, "signal",
+    iteration)``) and scored by the mission's acquisition function as it stands after the flight (novelty
+    against its database of the labelled, pre-training and collected images).
+    """
+    n = typed_section(params, "evaluation", EvaluationConfig, required=False).signal_images
+    if n == 0:
+        return None
+    test = ImageSet.load(layout.set("test"), require_labels=True)
+    test = test.subset(np.arange(min(n, len(test))))
+    assert test.labels is not None
+    perception = Perception(checkpoint, inference, acquisition, derive_seed(seed, "signal", iteration))
+    signal = _new_signal(params, world)
+    for start in range(0, len(test), BATCH):
+        percepts = perception.observe(test.images[start : start + BATCH])
+        signal.update(
+            np.stack([p.probs for p in percepts]),
+            np.stack([p.scores for p in percepts]),
+            test.labels[start : start + BATCH],
+        )
+    return signal.compute()
+
+
+def _flat_signal(metrics: dict) -> dict[str, float]:
+    """``signal/test_auroc``, ``signal/collected_ece``, ... for MLflow."""
+    return {
+        f"signal/{part}_{key}": float(value)
+        for part, values in metrics["signal"].items()
+        if values is not None
+        for key, value in values.items()
+    }
 
 
 def _timing(log: FlightLog) -> dict[str, float]:
