@@ -128,6 +128,15 @@ def test_mlflow_has_one_parent_with_a_child_per_step(project):
     assert parent.info.status == "FINISHED", "evaluate ends the parent run"
     assert len(client.get_metric_history(parent.info.run_id, "test/miou")) == 3
     assert 0 <= parent.data.metrics["final/miou"] <= 1
+    # The acquisition score's signal: in each mission's run as its metrics.json has it, the mean in the parent.
+    for i in range(2):
+        (run,) = [r for r in runs if r.data.tags.get("ippal.step") == f"mission@{i}"]
+        signal = json.loads((project / f"data/missions/mission_{i:02d}/metrics.json").read_text())["signal"]
+        for part in ("collected", "test"):
+            for key in ("auroc", "ece", "error_rate", "pixels"):
+                assert run.data.metrics[f"signal/{part}_{key}"] == pytest.approx(signal[part][key], abs=1e-9)
+    summary = json.loads((project / "metrics/summary.json").read_text())
+    assert parent.data.metrics["signal/test_auroc"] == pytest.approx(summary["signal"]["test_auroc"], abs=1e-9)
     artifacts = {a.path for a in client.list_artifacts(parent.info.run_id, "results")}
     assert {"results/active_learning.png", "results/per_class_iou.png"} <= artifacts
     experiment = client.get_experiment_by_name("it")
