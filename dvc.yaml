@@ -65,15 +65,7 @@ stages:
       - src/ippal/core/logs.py
       - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
-      - src/ippal/learning/__init__.py
-      - src/ippal/learning/erfnet.py
-      - src/ippal/learning/inference.py
-      - src/ippal/learning/metrics.py
-      - src/ippal/learning/models.py
-      - src/ippal/learning/precision.py
-      - src/ippal/learning/progress.py
-      - src/ippal/learning/training.py
-      - src/ippal/learning/unet.py
+      - src/ippal/learning
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py
@@ -115,6 +107,7 @@ stages:
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/common.py
+        - src/ippal/pipeline/evaluation_config.py
         - src/ippal/pipeline/guard.py
         - src/ippal/pipeline/layout.py
         - src/ippal/pipeline/mission.py
@@ -218,15 +211,7 @@ stages:
         - src/ippal/core/logs.py
         - src/ippal/core/progress.py
         - src/ippal/core/seeding.py
-        - src/ippal/learning/__init__.py
-        - src/ippal/learning/erfnet.py
-        - src/ippal/learning/inference.py
-        - src/ippal/learning/metrics.py
-        - src/ippal/learning/models.py
-        - src/ippal/learning/precision.py
-        - src/ippal/learning/progress.py
-        - src/ippal/learning/training.py
-        - src/ippal/learning/unet.py
+        - src/ippal/learning
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/common.py
@@ -265,19 +250,12 @@ stages:
       - src/ippal/core/logs.py
       - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
-      - src/ippal/learning/__init__.py
-      - src/ippal/learning/erfnet.py
-      - src/ippal/learning/inference.py
-      - src/ippal/learning/metrics.py
-      - src/ippal/learning/models.py
-      - src/ippal/learning/precision.py
-      - src/ippal/learning/progress.py
-      - src/ippal/learning/training.py
-      - src/ippal/learning/unet.py
+      - src/ippal/learning
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py
       - src/ippal/pipeline/evaluate.py
+      - src/ippal/pipeline/evaluation_config.py
       - src/ippal/pipeline/guard.py
       - src/ippal/pipeline/layout.py
       - src/ippal/report/__init__.py

@@ -3,7 +3,7 @@
 For existing models of a finished run (default: models 0, 5 and 10 of /work/main, read only) and its
 test set, prints a Markdown table: per model and inference configuration the error rate and ECE of the
 mean prediction, and the AUROC for "pixel misclassified by the argmax of the mean prediction"
-(:mod:`ippal.learning.signal`, exact, ties as average ranks; 0.5 = chance) of three scores:
+(:mod:`ippal.acquisition.signal`, exact, ties as average ranks; 0.5 = chance) of three scores:
 
 * BALD = H[mean_t p_t] - mean_t H[p_t] (MC dropout only),
 * predictive entropy H[mean_t p_t],
@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ippal.acquisition.signal import UncertaintySignal
 from ippal.core.imageset import ImageSet
 from ippal.core.seeding import derive_seed
 from ippal.learning.inference import entropy, mc_dropout_mode, mc_split, repeat_state, to_input
 from ippal.learning.models import load_checkpoint
-from ippal.learning.signal import UncertaintySignal
 
 SAMPLES = (8, 32)
 SCORES = ("bald", "entropy", "max_softmax")

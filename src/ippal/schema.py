@@ -38,7 +38,7 @@ from ippal.learning.inference import InferenceConfig
 from ippal.learning.training import TrainConfig
 from ippal.mapping.grid import MappingConfig
 from ippal.mission.config import MissionConfig
-from ippal.pipeline.common import EvaluationConfig
+from ippal.pipeline.evaluation_config import EvaluationConfig
 from ippal.tracking.config import TrackingConfig
 from ippal.uav.camera import CameraConfig
 from ippal.uav.flight import DynamicsConfig

@@ -13,13 +13,13 @@ import pytest
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.acquisition.signal import auroc
 from ippal.core.imageset import ImageSet
 from ippal.core.seeding import derive_seed
 from ippal.labelling.oracle import oracle_labels
 from ippal.learning.inference import predict
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import load_checkpoint
-from ippal.learning.signal import auroc
 from ippal.mission.perception import Perception
 from ippal.pipeline import mission
 from ippal.pipeline.common import inference_config

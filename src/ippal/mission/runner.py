@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ippal.acquisition.signal import UncertaintySignal
 from ippal.core.errors import IppalError
 from ippal.core.progress import Progress
-from ippal.learning.signal import UncertaintySignal
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -10,7 +9,6 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.params import section, typed_section
-from ippal.config.schema import check
 from ippal.core.imageset import ImageSet
 from ippal.learning.inference import InferenceConfig, predict
 from ippal.learning.metrics import SegmentationMetrics
@@ -18,24 +16,6 @@ from ippal.learning.models import Checkpoint, NetworkSpec
 
 if TYPE_CHECKING:  # training imports Lightning; the mission and evaluate stages never train
     from ippal.learning.training import TrainConfig
-
-
-@dataclass(frozen=True)
-class EvaluationConfig:
-    """The ``evaluation`` section (read by the evaluate stage and, for the signal, by the mission stage)."""
-
-    inference: InferenceConfig | None = None
-    """How the test set is predicted: null means the experiment's ``inference``; or e.g.
-    ``{method: deterministic}``."""
-    ece_bins: int = 20
-    """Confidence bins of the expected calibration error."""
-    signal_images: int = 64
-    """The first N test images on which each mission measures the signal of its acquisition score (AUROC
-    for misclassified pixels, ECE) with its own model and inference; 0: not measured on the test set."""
-
-    def __post_init__(self) -> None:
-        check(self.ece_bins >= 2, self, "ece_bins", "at least 2 bins")
-        check(self.signal_images >= 0, self, "signal_images", "a number of test images >= 0")
 
 
 def network_spec(params: DictConfig) -> NetworkSpec:

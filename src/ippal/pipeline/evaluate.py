@@ -5,7 +5,7 @@ Outputs (small, kept in git for ``dvc metrics show`` / ``dvc exp show`` / ``dvc 
 * ``metrics/summary.json``: final and pre-trained test metrics, labelled images, area under the curve,
   and the mean over missions of the acquisition score's signal (``signal.test_auroc``, ...);
 * ``metrics/evaluation.json``: every iteration with per-class IoU and F1, and ``signal``: what mission k
-  (flown with model k) measured of its acquisition score (:mod:`ippal.learning.signal`; null for the
+  (flown with model k) measured of its acquisition score (:mod:`ippal.acquisition.signal`; null for the
   last model, which flies no mission);
 * ``plots/active_learning.csv`` and ``plots/active_learning.png``: mIoU, accuracy, F1 and ECE
   against the number of labelled images; ``plots/per_class_iou.csv`` and ``.png``: IoU per class.
@@ -37,13 +37,8 @@ from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import read_json, write_json
 from ippal.core.seeding import derive_seed
 from ippal.learning.models import load_checkpoint
-from ippal.pipeline.common import (
-    EvaluationConfig,
-    evaluate_checkpoint,
-    inference_config,
-    network_spec,
-    set_threads,
-)
+from ippal.pipeline.common import evaluate_checkpoint, inference_config, network_spec, set_threads
+from ippal.pipeline.evaluation_config import EvaluationConfig
 from ippal.pipeline.layout import Layout
 from ippal.report.curves import area_under_curve, curve_figure_png, per_class_figure_png
 from ippal.tracking.runs import RunHandle, Tracker, experiment_key, tracked_step, tracker_for

@@ -8,7 +8,7 @@ signal). Outputs ``data/missions/mission_ii/``:
 * ``maps/``: the terrain map layers at the end of the mission,
 * ``path.json`` and ``metrics.json``: the flight log and its summary; ``metrics.json``'s ``signal`` says
   how well the acquisition score ranks the pixels the model misclassifies (AUROC), with the error rate,
-  the ECE and the pixels (:mod:`ippal.learning.signal`), on the ``collected`` images (as predicted in
+  the ECE and the pixels (:mod:`ippal.acquisition.signal`), on the ``collected`` images (as predicted in
   flight, against the world's labels) and on the ``test`` subset (null if ``evaluation.signal_images``
   is 0); MLflow gets them as ``signal/test_auroc``, ``signal/collected_ece``, ...;
 
@@ -26,6 +26,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ippal.acquisition.base import Acquisition
+from ippal.acquisition.signal import UncertaintySignal
 from ippal.config.params import section, typed_section
 from ippal.config.targets import instantiate
 from ippal.core.atomic import atomic_output_dir
@@ -34,13 +35,13 @@ from ippal.core.jsonio import write_json
 from ippal.core.seeding import derive_seed, rng_for
 from ippal.learning.inference import InferenceConfig
 from ippal.learning.models import Checkpoint, load_checkpoint
-from ippal.learning.signal import UncertaintySignal
 from ippal.mapping.grid import Grid, MappingConfig
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
 from ippal.mission.runner import FlightLog, fly
-from ippal.pipeline.common import EvaluationConfig, inference_config, network_spec, set_threads
+from ippal.pipeline.common import inference_config, network_spec, set_threads
+from ippal.pipeline.evaluation_config import EvaluationConfig
 from ippal.pipeline.layout import Layout
 from ippal.planning.base import MissionContext, Planner
 from ippal.report.maps import map_picture, path_picture

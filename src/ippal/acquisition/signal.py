@@ -28,7 +28,6 @@ import math
 
 import numpy as np
 import torch
-from scipy.stats import rankdata
 
 from ippal.learning.metrics import SegmentationMetrics
 
@@ -46,6 +45,8 @@ def auroc(scores: np.ndarray, events: np.ndarray) -> float:
     negatives = e.size - positives
     if positives == 0 or negatives == 0:
         return math.nan
+    from scipy.stats import rankdata  # here: composing a config imports every acquisition module
+
     ranks = rankdata(s, method="average")
     u = ranks[e].sum() - positives * (positives + 1) / 2.0
     return float(u / (positives * negatives))

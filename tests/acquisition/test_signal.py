@@ -1,4 +1,4 @@
-"""The AUROC of an acquisition score for misclassified pixels: closed forms, by hand, histogram vs exact."""
+"""The AUROC of an acquisition score for misclassified pixels: closed forms, by hand, over batches, ECE."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
+from ippal.acquisition.signal import UncertaintySignal, auroc
 from ippal.learning.metrics import SegmentationMetrics
-from ippal.learning.signal import UncertaintySignal, auroc
 
 
 def batch(scores, events, ignore=None, k=3):
