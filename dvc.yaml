@@ -107,6 +107,7 @@ stages:
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/common.py
+        - src/ippal/pipeline/evaluation_config.py
         - src/ippal/pipeline/guard.py
         - src/ippal/pipeline/layout.py
         - src/ippal/pipeline/mission.py
@@ -124,6 +125,7 @@ stages:
         - src/ippal/world/world.py
         - data/world
         - data/sets/pretrain
+        - data/sets/test
         - data/models/${item.model_in}
         - data/labelled/${item.labelled_before}
       params:
@@ -135,6 +137,8 @@ stages:
         - acquisition
         - inference
         - model
+        - evaluation.signal_images
+        - evaluation.ece_bins
       outs:
         - data/missions/${item.mission}
       plots:
@@ -251,12 +255,14 @@ stages:
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py
       - src/ippal/pipeline/evaluate.py
+      - src/ippal/pipeline/evaluation_config.py
       - src/ippal/pipeline/guard.py
       - src/ippal/pipeline/layout.py
       - src/ippal/report/__init__.py
       - src/ippal/report/curves.py
       - src/ippal/tracking
       - data/models
+      - data/missions
       - data/sets/test
     params:
       - seed
