@@ -103,6 +103,7 @@ inference:
   channels_last: false
 pretrain:
   seed: 0
+  enabled: true
   train:
     batch_size: 16
     max_steps: 1000

@@ -63,6 +63,10 @@ class PretrainConfig:
 
     seed: int = 0
     """Seed of the pre-trained network (separate from ``seed``: a seed sweep does not re-pretrain)."""
+    enabled: bool = True
+    """false: no pre-training; ``model_00`` is the network randomly initialised from ``seed`` (for the
+    target's classes), so every re-training starts from random weights (the robustness study's
+    ``init=random``)."""
     train: TrainConfig = field(default_factory=_pretrain_train)
 
 

@@ -1,6 +1,7 @@
 """The pretrain step on a tiny config: checkpoint, metrics, and its MLflow run."""
 
 import pytest
+import torch
 from mlflow.tracking import MlflowClient
 
 from ippal.core.jsonio import dumps, read_json
@@ -75,3 +76,29 @@ def test_different_target_classes_replace_the_head(tmp_path):
     ck = load_checkpoint(tmp_path / "data/models/model_00/model.pt")
     assert ck.classes == ("a", "b", "c", "d", "e", "f", "g") and metrics["target_val"] is None
     assert ck.meta["head_replaced"]["from"][0] == "impervious"
+
+
+def test_random_init_writes_the_seeded_untrained_network(tmp_path):
+    """pretrain.enabled=false: model_00 holds exactly the weights new_checkpoint draws from pretrain.seed."""
+    from ippal.learning.models import new_checkpoint
+
+    overrides = [*TINY_DATASET, *TINY_TRAINING, "tracking.enabled=false", "pretrain.enabled=false", "pretrain.seed=3"]
+    params = compose_params(overrides)
+    tile_dataset.run(params, tmp_path)
+    metrics = pretrain.run(params, tmp_path)
+    layout = Layout(tmp_path)
+    saved = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), params.dataset.classes)
+    fresh = new_checkpoint(network_spec(params), params.dataset.classes, 3)
+    other = new_checkpoint(network_spec(params), params.dataset.classes, 4)
+    for member, expected, unlike in zip(saved.members, fresh.members, other.members, strict=True):
+        state, want, differ = member.state_dict(), expected.state_dict(), unlike.state_dict()
+        assert state.keys() == want.keys()
+        assert all(torch.equal(state[k], want[k]) for k in state)
+        assert not all(torch.equal(state[k], differ[k]) for k in state)  # the seed matters
+    assert saved.meta["init"] == "random" and saved.meta["train_images"] == 0
+    assert metrics["steps"] == 0 and read_json(layout.model(0) / "history.json") == []
+    assert 0.0 <= metrics["target_val"]["miou"] <= 1.0
+    pretrain.run(params, tmp_path)  # deterministic: the same weights again
+    again = load_checkpoint(layout.model(0) / "model.pt")
+    state, want = again.members[0].state_dict(), fresh.members[0].state_dict()
+    assert all(torch.equal(state[k], want[k]) for k in state)

@@ -5,6 +5,11 @@ metrics on the pre-training domain and, as the domain gap missions must close, o
 validation set; a constant-class baseline for both) and ``history.json`` (validation curve).
 If the target's classes differ from the pre-training classes, the classifier head is replaced
 by a freshly initialised one for the target classes (as Cityscapes -> Potsdam in the paper).
+
+``pretrain.enabled: false`` trains nothing: ``model_00`` is the network initialised from
+``pretrain.seed`` for the target's classes (:func:`~ippal.learning.models.new_checkpoint`, the same
+weights every time), so every re-training starts from random weights. Its metrics hold the
+random network's validation scores and ``steps: 0``.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 from pathlib import Path
 
 import torch
@@ -51,6 +57,8 @@ def run(params: DictConfig, root: Path) -> dict:
     target_val = ImageSet.load(layout.set("val"), require_labels=True)
     source_classes = ClassSet.from_dict(train_set.meta["classes"])
     target_classes = ClassSet.from_dict(target_val.meta["classes"])
+    if not bool(section(params, "pretrain.enabled")):
+        return _random_init(params, layout, spec, seed, target_classes)
 
     checkpoint = new_checkpoint(spec, source_classes.names, seed)
     step_params = {"model": spec.to_dict(), "pretrain": OmegaConf.to_container(section(params, "pretrain"))}
@@ -98,6 +106,37 @@ def run(params: DictConfig, root: Path) -> dict:
             if tracker.cfg.log_models:
                 run.log_artifacts(layout.model(0), "model")
     logger.info(_summary(metrics, result.seconds))
+    return metrics
+
+
+def _random_init(params: DictConfig, layout: Layout, spec, seed: int, classes: ClassSet) -> dict:
+    """``model_00`` = the network initialised from ``seed`` for the target classes, untrained."""
+    started = time.perf_counter()
+    target_val = ImageSet.load(layout.set("val"), require_labels=True)
+    checkpoint = new_checkpoint(spec, classes.names, seed)
+    checkpoint.meta.update({"stage": "pretrain", "init": "random", "train_images": 0})
+    deterministic = dataclasses.replace(inference_config(params), method="deterministic")
+    metrics = {
+        "init": "random",
+        "train_images": 0,
+        "steps": 0,
+        "target_val": evaluate_checkpoint(checkpoint, target_val, deterministic, classes.ignore_index),
+    }
+    step_params = {"model": spec.to_dict(), "pretrain": OmegaConf.to_container(section(params, "pretrain"))}
+    with tracked_step(params, layout.root, "pretrain", step_params) as (tracker, run):
+        with atomic_output_dir(layout.model(0)) as tmp:
+            checkpoint.save(tmp / "model.pt")
+            write_json(tmp / "metrics.json", metrics)
+            write_json(tmp / "history.json", [])
+        if run is not None:
+            run.log_metrics({**_flat_scores(metrics), "seconds": time.perf_counter() - started})
+            if tracker.cfg.log_models:
+                run.log_artifacts(layout.model(0), "model")
+    t = metrics["target_val"]
+    logger.info(
+        f"pretrain.enabled=false: model_00 is the network initialised from pretrain.seed = {seed}, untrained "
+        f"(target val mIoU {t['miou']:.3f}, accuracy {t['accuracy']:.3f})"
+    )
     return metrics
 
 
