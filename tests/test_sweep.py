@@ -275,3 +275,41 @@ def test_the_slurm_launcher_submits_the_settings_a_user_changes(project_root, tm
     # Every job's folder and submitit's files under the folder the sweep was started from.
     assert f"#SBATCH --output={tmp_path}/sweeps/study/.submitit/%A_%a/%A_%a_0_log.out" in sbatch.splitlines()
     assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"
+
+
+def test_exclude_entries_match_every_key_of_one_entry():
+    from omegaconf import OmegaConf
+
+    from ippal.core.errors import ConfigError
+    from ippal.sweep import excluded_by
+    from tests.conftest import compose_params
+
+    params = compose_params(["planner=coverage", "acquisition=entropy", "seed=2"])
+    exclude = OmegaConf.create(
+        [
+            {"planner.name": "cmaes"},  # another planner
+            {"planner.name": "coverage", "acquisition.name": ["bald_mc", "novelty"]},  # another acquisition
+            {"planner.name": ["mcts", "coverage"], "acquisition.name": ["novelty", "entropy"], "seed": [2, 3]},
+        ]
+    )
+    assert excluded_by(params, exclude) == 2
+    assert excluded_by(params, exclude[:2]) is None
+    assert excluded_by(params, []) is None
+    assert excluded_by(params, OmegaConf.create([{"mission.start": "top_left", "seed": 2.0}])) == 0
+    with pytest.raises(ConfigError, match=r"sweep\.exclude\[0\]\.planner\.nmae"):
+        excluded_by(params, OmegaConf.create([{"planner.nmae": "coverage"}]))
+
+
+def test_excluded_jobs_do_not_run(project_root, tmp_path):
+    result = sweep(
+        project_root,
+        tmp_path,
+        "planner=coverage",
+        "acquisition=bald_mc,entropy",
+        "seed=0",
+        "tracking.enabled=false",
+        "sweep.exclude=[{planner.name: coverage}]",
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stderr.count("is excluded by sweep.exclude[0]: not run") == 2, result.stderr[-3000:]
+    assert not list(tmp_path.glob("sweeps/study/*/data")) and not list(tmp_path.glob("sweeps/study/*/params.yaml"))

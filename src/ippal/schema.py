@@ -127,6 +127,20 @@ class SweepSection:
     """Skip a job whose folder holds its finished results (``job.json`` beside a ``params.yaml`` equal
     to the job's config but ``tracking``): re-running an interrupted sweep runs only the unfinished
     jobs. false runs every job again."""
+    exclude: tuple[dict[str, Any], ...] = ()
+    """Jobs of the grid not to run: each entry maps config keys (``planner.name``, ``acquisition.name``,
+    ``seed``, ...) to a value or a list of values; a job whose config matches every key of one entry is
+    skipped (its folder holds only Hydra's files and a ``sweep.log`` line saying so). E.g. coverage's
+    path does not depend on the acquisition: ``[{planner.name: coverage, acquisition.name: [random]}]``."""
+
+    def __post_init__(self) -> None:
+        for i, entry in enumerate(self.exclude):
+            check(
+                isinstance(entry, Mapping) and len(entry) > 0,
+                self,
+                f"exclude[{i}]",
+                "a non-empty mapping of config keys to a value or a list of values",
+            )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -122,6 +122,10 @@ def main(cfg: DictConfig) -> float:
         from ippal.schema import validate_experiment
 
         validate_experiment(params)  # ranges and `+key` typos, as `ippal compose` checks them
+        rule = excluded_by(params, cfg.sweep.get("exclude") or [])
+        if rule is not None:
+            logger.info("job %s is excluded by sweep.exclude[%d]: not run", job_dir.name, rule)
+            return float("nan")
         if cfg.sweep.resume and finished_job(params, job_dir):
             logger.info(
                 "job %s finished before with this config (job.json): not run again (sweep.resume=false runs it)",
@@ -136,6 +140,39 @@ def main(cfg: DictConfig) -> float:
     import json
 
     return float(json.loads(summary)["auc"]["miou"])
+
+
+_ABSENT = object()
+
+
+def excluded_by(params: DictConfig, exclude: Any) -> int | None:
+    """The index of the first ``sweep.exclude`` entry that the job config ``params`` matches, or None.
+
+    An entry matches when, for every key, the job's value at that config key is the entry's value or
+    one of its list of values (compared as plain values; ``1`` and ``1.0`` are equal).
+
+    Raises:
+        ConfigError: an entry names a key that the experiment config does not have.
+    """
+    from ippal.core.errors import ConfigError
+
+    for i, entry in enumerate(exclude):
+        matched = True
+        for key, wanted in entry.items():
+            value = OmegaConf.select(params, str(key), default=_ABSENT)
+            if value is _ABSENT:
+                raise ConfigError(
+                    f"sweep.exclude[{i}].{key}", wanted, "a key of the experiment config, e.g. planner.name"
+                )
+            options = OmegaConf.to_container(wanted) if OmegaConf.is_list(wanted) else wanted
+            options = list(options) if isinstance(options, (list, tuple)) else [options]
+            plain = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+            if plain not in options:
+                matched = False
+                break
+        if matched:
+            return i
+    return None
 
 
 class SweepCallback(Callback):
@@ -231,7 +268,10 @@ class SweepCallback(Callback):
                 sweep_dir = Path(config.hydra.sweep.dir)
                 if not sweep_dir.is_absolute():
                     sweep_dir = _original_cwd() / sweep_dir
-                write_report(sweep_dir, experiment_params(config))
+                if any(sweep_dir.glob("*/metrics/evaluation.json")):
+                    write_report(sweep_dir, experiment_params(config))
+                else:  # every job excluded (sweep.exclude); failed jobs stop the sweep before this
+                    logger.warning("no job of %s has results: no report written", sweep_dir)
         finally:
             self._stop_server()
 
