@@ -26,6 +26,7 @@ from ippal.core.jsonio import write_json
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
+from ippal.report.records import JOB_RECORD, job_complete
 
 logger = logging.getLogger(__name__)
 
@@ -106,10 +107,6 @@ def prepare_shared(
     return done
 
 
-JOB_RECORD = "job.json"
-"""Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
-
-
 def finished_job(params: DictConfig, job_root: Path) -> bool:
     """Whether ``job_root`` holds the finished results of ``params`` (a sweep re-run skips the job).
 
@@ -118,9 +115,9 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
     a study resumed against a moved MLflow server does not run its finished jobs again). A job killed
     or failed midway has no record and runs again from its first step.
     """
-    stored = job_root / "params.yaml"
-    if not all(p.is_file() for p in (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", stored)):
+    if not job_complete(job_root):
         return False
+    stored = job_root / "params.yaml"
 
     def results_config(config: DictConfig) -> dict:
         data = OmegaConf.to_container(config, resolve=True)

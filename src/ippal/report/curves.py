@@ -14,12 +14,15 @@ def curve_figure_png(
     series: Mapping[str, Sequence[Mapping[str, float]]],
     title: str,
     bands: Mapping[str, Sequence[Mapping[str, float]]] | None = None,
+    span: tuple[float, float] | None = None,
 ) -> bytes:
     """PNG bytes of a 2 x 2 figure (mIoU, accuracy, F1, ECE vs labelled images).
 
     Args:
         series: name -> rows with ``labelled_images`` and the metric keys.
-        bands: optional name -> rows of standard deviations (same keys), drawn as shaded bands.
+        bands: optional name -> rows of half widths (same keys: standard deviations, interval half
+            widths), drawn as shaded bands mean +- half.
+        span: optional labelled-image range (e.g. a common AUC range), shaded grey on every panel.
     """
     import matplotlib
 
@@ -35,6 +38,8 @@ def curve_figure_png(
             if bands and name in bands:
                 s = np.array([r.get(key, np.nan) for r in bands[name]], float)
                 ax.fill_between(x, y - s, y + s, color=line.get_color(), alpha=0.18, linewidth=0)
+        if span is not None:
+            ax.axvspan(*span, color="grey", alpha=0.08, linewidth=0, label="common AUC range")
         ax.set_xlabel("labelled images")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -86,14 +91,43 @@ def area_under_curve(labelled: Sequence[float], values: Sequence[float]) -> floa
     return float(np.trapezoid(y, x) / (x[-1] - x[0]))
 
 
-def images_to_reach(labelled: Sequence[float], values: Sequence[float], target: float) -> float | None:
-    """The first number of labelled images at which the curve reaches ``target`` (linear interpolation)."""
+def mean_level(labelled: Sequence[float], values: Sequence[float], lo: float, hi: float) -> float:
+    """The mean level of a measured curve over ``[lo, hi]`` labelled images (a common range of curves).
+
+    Trapezoids on the measured points inside the range; the curve's value at ``lo`` and ``hi`` is
+    interpolated linearly between the two measured points around it, never extrapolated. NaN values
+    (a metric a row lacks) make the result NaN.
+
+    Args:
+        labelled: (N,) labelled images at each measured point, increasing.
+        values: (N,) the metric at each point.
+        lo, hi: the range, inside ``[labelled[0], labelled[-1]]``; ``lo == hi`` gives the value there.
+
+    Raises:
+        ValueError: the range leaves the measured points (extrapolation) or ``lo > hi``.
+    """
     x = np.asarray(labelled, float)
     y = np.asarray(values, float)
-    for i in range(len(y)):
-        if y[i] >= target:
-            if i == 0:
-                return float(x[0])
-            frac = (target - y[i - 1]) / max(y[i] - y[i - 1], 1e-12)
-            return float(x[i - 1] + frac * (x[i] - x[i - 1]))
+    if len(x) == 0 or lo > hi or lo < x[0] or hi > x[-1]:
+        measured = f"[{x[0]:g}, {x[-1]:g}]" if len(x) else "no points"
+        raise ValueError(f"range [{lo:g}, {hi:g}] is not inside the measured labelled images {measured}")
+    if np.any(np.diff(x) < 0):
+        raise ValueError(f"labelled images must not decrease along the curve, got {x.tolist()}")
+    if hi == lo:
+        return float(np.interp(lo, x, y))
+    inside = (x > lo) & (x < hi)
+    xs = np.concatenate([[lo], x[inside], [hi]])
+    ys = np.concatenate([[np.interp(lo, x, y)], y[inside], [np.interp(hi, x, y)]])
+    return float(np.trapezoid(ys, xs) / (hi - lo))
+
+
+def images_to_reach(labelled: Sequence[float], values: Sequence[float], target: float) -> float | None:
+    """Labelled images at the first *measured* point after the start whose value is ``>= target``.
+
+    Never interpolated between points, and never the 0-image point (the pre-trained network, which no
+    planner collected); None when no later point reaches ``target``.
+    """
+    for x, y in zip(labelled, values, strict=True):
+        if x > 0 and y >= target:
+            return float(x)
     return None

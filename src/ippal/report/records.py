@@ -1,0 +1,214 @@
+"""Job records: a finished sweep job's results and identifying config as one small JSON file.
+
+A study's report is built from its committed records (``docs/studies/<study>/jobs/<job>.json``) alone,
+never from the sweep folders, which stay on the machine that ran them. A record holds:
+
+* ``config``: the factors that identify the job (:data:`IDENTITY`: planner, acquisition, dataset, seed,
+  start corner, informed prior, sensor rate, initialisation, evaluation's predictor);
+* ``iterations``: the rows of ``metrics/evaluation.json`` (labelled images, test mIoU, accuracy, F1,
+  ECE, per-class scores and whatever else evaluation writes, e.g. ``signal_*`` keys);
+* ``summary``: ``metrics/summary.json``;
+* ``seconds``: the job's own steps (``job.json``; ``job`` is their sum) and the shared stages it
+  linked (``tile_dataset`` / ``pretrain`` computed once per configuration in ``sweeps/shared/``,
+  keyed by their folder so that a study counts each once).
+
+    python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from ippal.core.errors import DataError
+from ippal.core.jsonio import read_json, write_json
+
+logger = logging.getLogger(__name__)
+
+JOB_RECORD = "job.json"
+"""Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
+
+IDENTITY: tuple[tuple[str, str, Any], ...] = (
+    ("planner", "planner.name", None),
+    ("acquisition", "acquisition.name", None),
+    ("dataset", "dataset.name", None),
+    ("seed", "seed", 0),
+    ("mission.start", "mission.start", "top_left"),
+    ("mapping.informed_prior", "mapping.informed_prior", True),
+    ("mapping.sensor_rate_hz", "mapping.sensor_rate_hz", 0.0),
+    ("pretrain.enabled", "pretrain.enabled", True),
+    ("pretrain.seed", "pretrain.seed", 0),
+)
+"""(record key, config key, value for an older job whose config lacks the key). ``evaluation.inference``
+(the method the test set was predicted with, from ``metrics/evaluation.json``) is added to these."""
+
+FACTORS = (*(key for key, _, _ in IDENTITY if key != "seed"), "evaluation.inference")
+"""The config factors a study's groups differ in (everything identifying but the seed)."""
+
+
+def job_complete(job_root: Path) -> bool:
+    """Whether ``job_root`` holds a finished job's files: :data:`JOB_RECORD`, ``metrics/summary.json`` and
+    ``params.yaml`` (``ippal.pipeline.jobs.finished_job`` also compares the config)."""
+    return all(
+        p.is_file() for p in (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", job_root / "params.yaml")
+    )
+
+
+@dataclass(frozen=True)
+class JobRecord:
+    """One job of a study. ``rows`` are its evaluation rows, in iteration order."""
+
+    name: str
+    config: dict[str, Any]
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any] = field(default_factory=dict)
+    seconds: float | None = None
+    """The job's own steps in seconds (shared stages excluded); None where unknown."""
+    shared_seconds: dict[str, float] = field(default_factory=dict)
+    """Shared stage folder name -> its seconds."""
+
+    @property
+    def seed(self) -> int:
+        return int(self.config["seed"])
+
+    def factors(self) -> tuple[Any, ...]:
+        """The values of :data:`FACTORS` (hashable: lists as tuples)."""
+        return tuple(_hashable(self.config.get(k)) for k in FACTORS)
+
+    def curve(self, key: str) -> tuple[list[float], list[float]]:
+        """Labelled images and ``key`` per iteration (NaN where a row lacks it or holds null)."""
+        x = [float(r["labelled_images"]) for r in self.rows]
+        return x, [_number(r.get(key)) for r in self.rows]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "job": self.name,
+            "config": self.config,
+            "iterations": self.rows,
+            "summary": self.summary,
+            "seconds": {"job": self.seconds, "shared": self.shared_seconds},
+        }
+
+
+def _hashable(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _number(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+
+
+def record_of(job_root: Path) -> JobRecord:
+    """The record of the finished job in ``job_root`` (see :func:`job_complete`).
+
+    Raises:
+        DataError: a file is missing or unreadable (named).
+    """
+    evaluation = read_json(job_root / "metrics" / "evaluation.json")
+    params = OmegaConf.load(job_root / "params.yaml")
+    config: dict[str, Any] = {}
+    for key, config_key, fallback in IDENTITY:
+        value = OmegaConf.select(params, config_key, default=fallback)
+        if value is None and fallback is None:
+            raise DataError(job_root / "params.yaml", f"no {config_key!r}: not an ippal job config")
+        config[key] = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    config["evaluation.inference"] = evaluation.get("inference") or OmegaConf.select(
+        params, "evaluation.inference.method", default=None
+    )
+    record = read_json(job_root / JOB_RECORD) if (job_root / JOB_RECORD).is_file() else {}
+    steps = record.get("seconds") or {}
+    seconds = round(sum(float(v) for v in steps.values()), 1) if steps else None
+    summary_path = job_root / "metrics" / "summary.json"
+    summary = read_json(summary_path) if summary_path.is_file() else {}
+    return JobRecord(job_root.name, config, list(evaluation["iterations"]), summary, seconds, _shared(job_root))
+
+
+def _shared(job_root: Path) -> dict[str, float]:
+    """Seconds of the shared stages whose outputs are linked into ``job_root`` (their ``complete.json``)."""
+    out = {}
+    for link in (job_root / "data" / "world", job_root / "data" / "models" / "model_00"):
+        if not link.is_symlink():
+            continue
+        for folder in link.resolve().parents:
+            marker = folder / "complete.json"
+            if marker.is_file():
+                out[folder.name] = float(read_json(marker).get("seconds", math.nan))
+                break
+    return out
+
+
+def record_file_name(record: JobRecord) -> str:
+    """``<planner>-<acquisition>-<dataset>-s<seed>-<hash>.json``: the same job gives the same name, whatever
+    sweep folder (and job number) it ran in, so collecting two sweeps of one study merges them."""
+    c = record.config
+    digest = hashlib.sha256(json.dumps(c, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    return f"{c['planner']}-{c['acquisition']}-{c['dataset']}-s{c['seed']}-{digest}.json"
+
+
+def collect(sweep_dir: Path, dest: Path) -> list[Path]:
+    """Copy the record of every finished job under ``sweep_dir`` into ``dest/jobs/``; the files written.
+
+    Raises:
+        DataError: ``sweep_dir`` holds no finished job.
+    """
+    sweep_dir, jobs_dir = Path(sweep_dir), Path(dest) / "jobs"
+    folders = sorted({p.parent for p in sweep_dir.glob("**/params.yaml") if (p.parent / "metrics").is_dir()})
+    finished = [f for f in folders if job_complete(f) and (f / "metrics" / "evaluation.json").is_file()]
+    for folder in sorted(set(folders) - set(finished)):
+        logger.warning("%s: not finished (no %s or metrics): not collected", folder, JOB_RECORD)
+    if not finished:
+        raise DataError(sweep_dir, f"no finished job ({JOB_RECORD} beside metrics/summary.json) in this sweep folder")
+    written = []
+    for folder in finished:
+        record = record_of(folder)
+        path = jobs_dir / record_file_name(record)
+        if path.exists():
+            logger.info("%s replaces %s (the same job)", folder.name, path.name)
+        write_json(path, record.to_dict())
+        written.append(path)
+    logger.info("collected %d finished jobs of %s into %s", len(written), sweep_dir, jobs_dir)
+    return written
+
+
+def load_record(path: Path) -> JobRecord:
+    """A committed record file; a malformed one raises :class:`DataError` naming the file and the key."""
+    data = read_json(path)
+    if not isinstance(data, Mapping):
+        raise DataError(path, "expected a JSON object with config, iterations, summary and seconds")
+    config, rows = data.get("config"), data.get("iterations")
+    if not isinstance(config, Mapping) or not all(k in config for k in ("planner", "acquisition", "seed")):
+        raise DataError(path, "'config' must hold at least planner, acquisition and seed")
+    if not isinstance(rows, list) or not rows:
+        raise DataError(path, "'iterations' must be a non-empty list of evaluation rows")
+    for i, row in enumerate(rows):
+        if not isinstance(row, Mapping) or not isinstance(row.get("labelled_images"), (int, float)):
+            raise DataError(path, f"iterations[{i}] has no number 'labelled_images'")
+    seconds = data.get("seconds") or {}
+    return JobRecord(
+        str(data.get("job", path.stem)),
+        {**{k: fallback for k, _, fallback in IDENTITY}, "evaluation.inference": None, **config},
+        [dict(r) for r in rows],
+        dict(data.get("summary") or {}),
+        seconds.get("job"),
+        {str(k): float(v) for k, v in (seconds.get("shared") or {}).items() if v is not None},
+    )
+
+
+def load_records(study_dir: Path) -> list[JobRecord]:
+    """Every record in ``study_dir/jobs/`` (sorted by file name).
+
+    Raises:
+        DataError: the folder holds no record, or a record is malformed.
+    """
+    files = sorted((Path(study_dir) / "jobs").glob("*.json"))
+    if not files:
+        raise DataError(Path(study_dir) / "jobs", "no job records (collect them with --collect SWEEP_DIR DEST)")
+    return [load_record(p) for p in files]

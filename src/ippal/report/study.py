@@ -1,0 +1,446 @@
+"""Study reports: groups of jobs compared with intervals over seeds, built from job records only.
+
+A *group* is the jobs that differ only in the seed; groups differ in the config factors that vary in
+the study (planner x acquisition x ...; :data:`ippal.report.records.FACTORS`). Per group, over its
+seeds (mean and 95 % Student-t interval, ``ddof=1``; :mod:`ippal.report.stats`):
+
+* **AUC mIoU**: the mean level of the mIoU curve over ONE labelled-image range common to every job of
+  the study (the intersection of their measured ranges; trapezoids on measured points, interpolated
+  only between measured points, never extrapolated);
+* **final mIoU** and the labelled images at the end;
+* **images to reach** the reference's final mIoU: the first *measured* point after the 0-image point
+  at or above it, per seed, with how many seeds reached it (never interpolated);
+* **paired differences** seed by seed against the reference planner's group (default ``coverage``; the
+  one with the same acquisition, else the reference planner's only run, so coverage, whose path
+  ignores the acquisition, serves every acquisition) and against the ``random`` acquisition control of
+  the same planner, with the number of pairs;
+* the mean of signal metrics (evaluation row keys ``signal_*`` or ``*auroc*``) where jobs record them;
+* the study's job time (the sum, and the median per job).
+
+Writes ``report.md``, ``report.png`` and ``report.json`` into the study folder, offline.
+
+    python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
+    python -m ippal.report.study docs/studies/study_planners        # the report from the records only
+    python -m ippal.report.study --all docs/studies                 # every study report in docs
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import re
+import statistics
+import sys
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ippal.core.atomic import atomic_write_bytes, atomic_write_text
+from ippal.core.errors import DataError, IppalError
+from ippal.core.jsonio import write_json
+from ippal.core.logs import configure_logging
+from ippal.report.curves import PANELS, curve_figure_png, images_to_reach, mean_level
+from ippal.report.records import FACTORS, JobRecord, collect, load_records
+from ippal.report.stats import Interval, paired_difference, t_interval
+
+logger = logging.getLogger("ippal.report.study")  # not __name__: run as __main__, it would not be under "ippal"
+
+CURVE_KEYS = tuple(key for key, _ in PANELS)
+
+
+def signal_values(row: dict[str, Any]) -> dict[str, float]:
+    """The signal metrics of an evaluation row: numeric ``signal_*`` / ``*auroc*`` keys, and the entries of
+    a ``signal`` mapping as ``signal_<key>``."""
+    out = {}
+    for key, value in row.items():
+        if isinstance(value, dict) and key == "signal":
+            out.update({f"signal_{k}": float(v) for k, v in value.items() if _is_number(v)})
+        elif (key.startswith("signal_") or "auroc" in key) and _is_number(value):
+            out[key] = float(value)
+    return out
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def common_range(records: Sequence[JobRecord]) -> tuple[float, float] | None:
+    """The labelled-image range every job measured: (largest first point, smallest last point); None if empty."""
+    lo = max(float(r.rows[0]["labelled_images"]) for r in records)
+    hi = min(float(r.rows[-1]["labelled_images"]) for r in records)
+    return (lo, hi) if hi >= lo else None
+
+
+def varying_factors(records: Sequence[JobRecord]) -> dict[str, list[Any]]:
+    """Factor -> its values, for the factors with more than one value in the study (planner and
+    acquisition always listed)."""
+    out = {}
+    for i, key in enumerate(FACTORS):
+        values = sorted({r.factors()[i] for r in records}, key=str)
+        if len(values) > 1 or key in ("planner", "acquisition"):
+            out[key] = values
+    return out
+
+
+def group_label(config: dict[str, Any], varying: Sequence[str]) -> str:
+    """``planner / acquisition`` and the other varying factors (``dubai``, ``init=random``, ``start=...``)."""
+    parts = [str(config["planner"]), str(config["acquisition"])]
+    for key in varying:
+        if key in ("planner", "acquisition"):
+            continue
+        value = config.get(key)
+        if key == "dataset":
+            parts.append(str(value))
+        elif key == "pretrain.enabled":
+            parts.append("init=" + ("pretrained" if value else "random"))
+        else:
+            text = "x".join(str(v) for v in value) if isinstance(value, (list, tuple)) else str(value)
+            parts.append(f"{key.rsplit('.', 1)[-1]}={text}")
+    return " / ".join(parts)
+
+
+def summarise(records: Sequence[JobRecord], reference: str = "coverage", control: str = "random") -> dict[str, Any]:
+    """The study's statistics (the content of ``report.json``); see the module docstring."""
+    if not records:
+        return {"jobs": 0, "groups": {}}
+    varying = varying_factors(records)
+    members: dict[tuple, list[JobRecord]] = defaultdict(list)
+    for record in records:
+        members[record.factors()].append(record)
+    span = common_range(records)
+    groups: dict[str, dict[str, Any]] = {}
+    configs: dict[str, dict[str, Any]] = {}
+    jobs_of: dict[str, list[JobRecord]] = {}
+    for jobs in members.values():
+        jobs.sort(key=lambda r: r.seed)
+        seeds = [r.seed for r in jobs]
+        if len(set(seeds)) != len(seeds):
+            names = ", ".join(r.name for r in jobs)
+            raise DataError(names, f"two jobs of one group have the same seed ({seeds}): collect each job once")
+        label = group_label(jobs[0].config, list(varying))
+        configs[label] = {k: jobs[0].config.get(k) for k in FACTORS}
+        jobs_of[label] = jobs
+        groups[label] = _group(jobs, span)
+    for label, g in groups.items():
+        g["config"] = configs[label]
+        ref = _reference_of(label, configs, reference)
+        g["vs_reference"] = _versus(g, groups[ref], ref) if ref is not None and ref != label else None
+        g["to_reach"] = _to_reach(jobs_of[label], groups[ref], ref) if ref else None
+        ctl = _control_of(label, configs, control)
+        g["vs_control"] = _versus(g, groups[ctl], ctl) if ctl is not None else None
+    return {
+        "jobs": len(records),
+        "seeds": sorted({r.seed for r in records}),
+        "varying": {k: list(v) for k, v in varying.items()},
+        "constant": {k: records[0].config.get(k) for k in FACTORS if k not in varying},
+        "common_range": list(span) if span else None,
+        "reference": reference,
+        "control": control,
+        "seconds": _seconds(records),
+        "groups": dict(sorted(groups.items())),
+    }
+
+
+def _group(jobs: list[JobRecord], span: tuple[float, float] | None) -> dict[str, Any]:
+    auc = {r.seed: mean_level(*r.curve("miou"), *span) if span else math.nan for r in jobs}
+    final = {r.seed: r.curve("miou")[1][-1] for r in jobs}
+    n = min(len(r.rows) for r in jobs)
+    mean_rows, half_rows = [], []
+    signal_keys = sorted({k for r in jobs for row in r.rows for k in signal_values(row)})
+    for k in range(n):
+        intervals = {"labelled_images": t_interval([r.rows[k]["labelled_images"] for r in jobs])}
+        intervals.update({key: t_interval([r.curve(key)[1][k] for r in jobs]) for key in CURVE_KEYS})
+        intervals.update(
+            {key: t_interval([signal_values(r.rows[k]).get(key, math.nan) for r in jobs]) for key in signal_keys}
+        )
+        mean_rows.append({key: i.mean for key, i in intervals.items()})
+        half_rows.append({key: i.half for key, i in intervals.items()})
+    signals = {}
+    for key in signal_keys:
+        per_seed = [np.nanmean([signal_values(row).get(key, math.nan) for row in r.rows] or [math.nan]) for r in jobs]
+        signals[key] = t_interval([float(v) for v in per_seed]).to_dict()
+    return {
+        "seeds": [r.seed for r in jobs],
+        "jobs": [r.name for r in jobs],
+        "auc_miou": t_interval(list(auc.values())).to_dict(),
+        "auc_miou_per_seed": auc,
+        "final_miou": t_interval(list(final.values())).to_dict(),
+        "final_miou_per_seed": final,
+        "final_labelled": float(np.mean([r.rows[-1]["labelled_images"] for r in jobs])),
+        "signals": signals,
+        "mean": mean_rows,
+        "ci95_half": half_rows,
+    }
+
+
+def _others(config: dict[str, Any], skip: tuple[str, ...]) -> tuple:
+    return tuple(str(config.get(k)) for k in FACTORS if k not in skip)
+
+
+def _reference_of(label: str, configs: dict[str, dict[str, Any]], planner: str) -> str | None:
+    """The reference planner's group for ``label``: same factors but planner and acquisition; the one with
+    the same acquisition where it exists, else the first by acquisition name."""
+    mine = configs[label]
+    candidates = sorted(
+        (c["acquisition"], name)
+        for name, c in configs.items()
+        if c["planner"] == planner
+        and _others(c, ("planner", "acquisition")) == _others(mine, ("planner", "acquisition"))
+    )
+    same = [name for acquisition, name in candidates if acquisition == mine["acquisition"]]
+    return same[0] if same else (candidates[0][1] if candidates else None)
+
+
+def _control_of(label: str, configs: dict[str, dict[str, Any]], control: str) -> str | None:
+    """The group of the same planner and factors with the ``control`` acquisition (None for the control itself)."""
+    mine = configs[label]
+    if mine["acquisition"] == control:
+        return None
+    for name, c in configs.items():
+        if c["acquisition"] == control and _others(c, ("acquisition",)) == _others(mine, ("acquisition",)):
+            return name
+    return None
+
+
+def _versus(group: dict[str, Any], other: dict[str, Any], name: str) -> dict[str, Any]:
+    def per_seed(g: dict[str, Any], key: str) -> dict[int, float]:
+        return {int(s): v for s, v in g[key].items() if v is not None and math.isfinite(v)}
+
+    return {
+        "group": name,
+        "auc_miou": paired_difference(
+            per_seed(group, "auc_miou_per_seed"), per_seed(other, "auc_miou_per_seed")
+        ).to_dict(),
+        "final_miou": paired_difference(
+            per_seed(group, "final_miou_per_seed"), per_seed(other, "final_miou_per_seed")
+        ).to_dict(),
+    }
+
+
+def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str) -> dict[str, Any]:
+    target = reference["final_miou"]["mean"]
+    per_seed = {r.seed: images_to_reach(*r.curve("miou"), target) for r in jobs}
+    hits = [v for v in per_seed.values() if v is not None]
+    return {
+        "reference": name,
+        "target_miou": target,
+        "per_seed": per_seed,
+        "reached": len(hits),
+        "of": len(per_seed),
+        "mean_images": float(np.mean(hits)) if hits else None,
+        "median_images": float(np.median(hits)) if hits else None,
+    }
+
+
+def _seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
+    timed = [r.seconds for r in records if r.seconds is not None]
+    shared: dict[str, float] = {}
+    for r in records:
+        shared.update(r.shared_seconds)
+    return {
+        "jobs_timed": len(timed),
+        "jobs_total": float(sum(timed)) if timed else None,
+        "job_median": float(statistics.median(timed)) if timed else None,
+        "shared_total": float(sum(v for v in shared.values() if math.isfinite(v))) if shared else None,
+        "shared_stages": len(shared),
+    }
+
+
+# --------------------------------------------------------------------------- rendering
+def _diff_text(versus: dict[str, Any] | None, key: str) -> str:
+    if not versus:
+        return "—"
+    d = Interval(**{k: versus[key][k] for k in ("mean", "half", "std", "n")})
+    if d.n == 0:
+        return "no pairs"
+    return f"{d.mean:+.3f}" + (f" ± {d.half:.3f}" if math.isfinite(d.half) else "") + f" (n={d.n})"
+
+
+def _interval_text(data: dict[str, Any]) -> str:
+    return Interval(**{k: data[k] for k in ("mean", "half", "std", "n")}).text()
+
+
+def _reach_text(reach: dict[str, Any] | None) -> str:
+    if reach is None:
+        return "n/a (no reference run)"
+    if reach["mean_images"] is None:
+        return f"not reached (0/{reach['of']}, ≥ {reach['target_miou']:.3f})"
+    return f"{reach['mean_images']:.0f} ({reach['reached']}/{reach['of']} seeds, ≥ {reach['target_miou']:.3f})"
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
+
+
+def markdown(summary: dict[str, Any], title: str) -> str:
+    """``report.md``: how it was measured, the table, signal metrics, and the curves per iteration."""
+    span, ref, ctl = summary["common_range"], summary["reference"], summary["control"]
+    sec = summary["seconds"]
+    lines = [f"# {title}", ""]
+    varying = ", ".join(f"{k} ({', '.join(map(str, v))})" for k, v in summary["varying"].items())
+    constant = ", ".join(f"{k} = {v}" for k, v in summary["constant"].items())
+    lines += [
+        f"{summary['jobs']} jobs, seeds {', '.join(map(str, summary['seeds']))}. Groups differ in: {varying}.",
+        f"The same in every job: {constant}." if constant else "",
+        "",
+    ]
+    if sec["jobs_total"] is not None:
+        shared = (
+            f"; shared stages (data set, pre-training) {_duration(sec['shared_total'])} more, counted once"
+            if sec["shared_total"]
+            else ""
+        )
+        lines += [
+            f"Time: {_duration(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
+            f"{_duration(sec['job_median'])} per job{shared}).",
+            "",
+        ]
+    else:
+        lines += ["Time: not recorded in these job records.", ""]
+    range_text = f"{span[0]:.0f} to {span[1]:.0f}" if span else "none (no common range)"
+    lines += [
+        "Mean over seeds ± the half width of the 95 % Student-t interval (sample std, ddof = 1). "
+        f"AUC: the mean mIoU level over the labelled-image range every job measured ({range_text} images), "
+        "the same range for every group. Images to reach: the first measured point after the pre-trained "
+        f"network's at or above {ref}'s final mIoU (mean over the seeds that reach it). Δ: paired per-seed "
+        f"differences against {ref} (same acquisition where it ran, else its only run) and against the "
+        f"`{ctl}` acquisition of the same planner, with the number of pairs n.",
+        "",
+        f"| group | seeds | AUC mIoU | final mIoU | labelled images (final) | images to reach {ref}'s final "
+        f"| Δ AUC vs {ref} | Δ final vs {ref} | Δ AUC vs {ctl} |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
+    for name, g in ordered:
+        lines.append(
+            f"| {name} | {len(g['seeds'])} | {_interval_text(g['auc_miou'])} | {_interval_text(g['final_miou'])} | "
+            f"{g['final_labelled']:.0f} | {_reach_text(g['to_reach'])} | {_diff_text(g['vs_reference'], 'auc_miou')} | "
+            f"{_diff_text(g['vs_reference'], 'final_miou')} | {_diff_text(g['vs_control'], 'auc_miou')} |"
+        )
+    signal_keys = sorted({k for g in summary["groups"].values() for k in g["signals"]})
+    if signal_keys:
+        lines += [
+            "",
+            "Signal metrics (mean over iterations per seed, then over seeds ± 95 % interval):",
+            "",
+            "| group | " + " | ".join(signal_keys) + " |",
+            "|---|" + "---|" * len(signal_keys),
+        ]
+        for name, g in ordered:
+            cells = [_interval_text(g["signals"][k]) if k in g["signals"] else "—" for k in signal_keys]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "![curves](report.png)", "", "Per iteration (mean over seeds: labelled images → mIoU):", ""]
+    for name, g in sorted(summary["groups"].items()):
+        lines.append(f"- **{name}**: " + ", ".join(f"{r['labelled_images']:.0f} → {r['miou']:.3f}" for r in g["mean"]))
+    out: list[str] = []
+    for line in lines:  # no two blank lines in a row (the constant line may be empty)
+        if line or (out and out[-1]):
+            out.append(line)
+    return "\n".join(out) + "\n"
+
+
+def _sort_key(value: float) -> float:
+    return value if math.isfinite(value) else -math.inf
+
+
+def write_study_report(
+    records: Sequence[JobRecord], folder: Path, title: str, reference: str = "coverage", control: str = "random"
+) -> dict[str, Any]:
+    """Write ``report.md``, ``report.png`` and ``report.json`` of ``records`` into ``folder``; the summary."""
+    if not records:
+        raise DataError(folder, "no job records to report on")
+    summary = summarise(records, reference, control)
+    summary["title"] = title
+    groups = summary["groups"]
+    span = tuple(summary["common_range"]) if summary["common_range"] else None
+    png = curve_figure_png(
+        {n: g["mean"] for n, g in groups.items()},
+        f"{title}\nmean over seeds, bands: 95 % t-interval",
+        {n: g["ci95_half"] for n, g in groups.items()},
+        span,
+    )
+    atomic_write_bytes(folder / "report.png", png)
+    atomic_write_text(folder / "report.md", markdown(summary, title))
+    write_json(folder / "report.json", summary)
+    logger.info("report: %s", folder / "report.md")
+    return summary
+
+
+def build(study_dir: Path, title: str | None = None, reference: str = "coverage", control: str = "random") -> dict:
+    """The report of ``study_dir`` from its committed job records (``study_dir/jobs/*.json``) only."""
+    study_dir = Path(study_dir)
+    records = load_records(study_dir)
+    title = title or f"Study report: {study_dir.name} ({len(records)} jobs)"
+    return write_study_report(records, study_dir, title, reference, control)
+
+
+def log_report(uri: str, experiment: str, folder: Path, summary: dict[str, Any], create: bool = False) -> None:
+    """Log the report's files and each group's scores to MLflow as a ``report`` run of ``experiment``
+    (created when ``create``; otherwise nothing is logged where it does not exist)."""
+    from ippal.tracking.store import ensure_experiment, open_client
+
+    client = open_client(uri, "tracking.uri")
+    found = client.get_experiment_by_name(experiment)
+    if found is None and not create:
+        return
+    experiment_id = found.experiment_id if found is not None else ensure_experiment(client, experiment, None)
+    run = client.create_run(experiment_id, run_name=f"report-{folder.name}", tags={"ippal.step": "report"})
+    for name, g in summary["groups"].items():
+        key = re.sub(r"[^0-9A-Za-z_.\-/ ]", "-", name.replace(" / ", "_").replace(" ", ""))
+        values = {
+            "auc_miou": g["auc_miou"]["mean"],
+            "final_miou": g["final_miou"]["mean"],
+            "d_auc_vs_reference": (g["vs_reference"] or {}).get("auc_miou", {}).get("mean", math.nan),
+        }
+        for metric, value in values.items():
+            if value is not None and math.isfinite(value):
+                client.log_metric(run.info.run_id, f"{key}/{metric}", value)
+    for name in ("report.md", "report.png", "report.json"):
+        client.log_artifact(run.info.run_id, str(folder / name))
+    client.set_terminated(run.info.run_id, "FINISHED")
+
+
+def study_dirs(root: Path) -> list[Path]:
+    """The study folders under ``root``: those holding a ``jobs/`` folder."""
+    return sorted(p.parent for p in Path(root).glob("*/jobs") if p.is_dir())
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Study reports from committed job records (docs/studies/<study>).")
+    parser.add_argument("study_dir", nargs="?", help="a study folder with jobs/*.json; its report is rebuilt")
+    parser.add_argument("--collect", nargs=2, metavar=("SWEEP_DIR", "DEST"), help="copy the finished jobs' records")
+    parser.add_argument("--all", metavar="ROOT", help="rebuild the report of every study folder under ROOT")
+    parser.add_argument("--title", default=None)
+    parser.add_argument("--reference", default="coverage", help="planner of the paired differences (default coverage)")
+    parser.add_argument("--control", default="random", help="acquisition control of the same planner (default random)")
+    parser.add_argument("--tracking-uri", default=None, help="also log each report to this MLflow tracking URI")
+    parser.add_argument("--experiment", default=None, help="MLflow experiment (default: the study folder's name)")
+    args = parser.parse_args(argv)
+    configure_logging()
+    try:
+        if sum(x is not None for x in (args.study_dir, args.collect, args.all)) != 1:
+            parser.error("give one of: STUDY_DIR, --collect SWEEP_DIR DEST, --all ROOT")
+        if args.collect:
+            collect(Path(args.collect[0]), Path(args.collect[1]))
+            folders = [Path(args.collect[1])]
+        elif args.all:
+            folders = study_dirs(Path(args.all))
+            if not folders:
+                raise DataError(args.all, "no study folder (one with jobs/*.json) here")
+        else:
+            folders = [Path(args.study_dir)]
+        for folder in folders:
+            summary = build(folder, args.title if len(folders) == 1 else None, args.reference, args.control)
+            if args.tracking_uri:
+                log_report(args.tracking_uri, args.experiment or folder.name, folder, summary, create=True)
+    except IppalError as exc:
+        logger.error("%s", exc)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

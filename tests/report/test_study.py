@@ -1,0 +1,191 @@
+"""Study reports from committed job records: statistics checked against values computed by hand."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+
+from ippal.core.errors import DataError
+from ippal.report import study
+from ippal.report.records import collect, load_records, record_of
+from tests.conftest import PROJECT_ROOT, compose_params
+
+FIXTURE = PROJECT_ROOT / "tests" / "fixtures" / "study_small"
+"""coverage / bald_mc, cmaes / bald_mc and cmaes / random, seeds 0-2 (curves in the job files; the
+values below are those curves worked out by hand)."""
+
+T_975_2 = 4.302652729911275
+"""Student's t quantile 0.975 with 2 degrees of freedom (tables: 4.303)."""
+
+
+def ci(values: list[float]) -> tuple[float, float]:
+    """Mean and 95 % t half width of three values, sample std (ddof = 1)."""
+    m = sum(values) / 3
+    s = math.sqrt(sum((v - m) ** 2 for v in values) / 2)
+    return m, T_975_2 * s / math.sqrt(3)
+
+
+# Mean mIoU over the common range [0, 90] (the cmaes / random jobs end at 90 images), trapezoids on the
+# measured points, the value at 90 interpolated between the points around it.
+AUC = {
+    "coverage / bald_mc": [(17.5 + 17.6) / 90, (18 + 17.76) / 90, (17 + 16.48) / 90],
+    "cmaes / bald_mc": [(16 + 22 + 6.025) / 90, (15.2 + 20.4 + 5.65) / 90, (15.6 + 19.4 + 5.0125) / 90],
+    "cmaes / random": [(9.75 + 12 + 14.4) / 90, (9.9 + 11.4 + 13.35) / 90, (9.15 + 11.25 + 13.65) / 90],
+}
+FINAL = {
+    "coverage / bald_mc": [0.51, 0.52, 0.48],
+    "cmaes / bald_mc": [0.62, 0.60, 0.58],
+    "cmaes / random": [0.51, 0.49, 0.47],
+}
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("study") / "study_small"
+    shutil.copytree(FIXTURE, folder)
+    summary = study.build(folder)
+    return folder, summary
+
+
+def test_groups_means_and_intervals_over_seeds(built):
+    _, summary = built
+    assert summary["jobs"] == 9 and summary["seeds"] == [0, 1, 2]
+    assert summary["common_range"] == [0.0, 90.0]
+    assert summary["varying"] == {"planner": ["cmaes", "coverage"], "acquisition": ["bald_mc", "random"]}
+    assert set(summary["groups"]) == set(AUC)
+    for name, g in summary["groups"].items():
+        for key, expected in (("auc_miou", AUC[name]), ("final_miou", FINAL[name])):
+            mean, half = ci(expected)
+            assert g[key]["mean"] == pytest.approx(mean), (name, key)
+            assert g[key]["half"] == pytest.approx(half), (name, key)
+            assert g[key]["ci95"] == pytest.approx([mean - half, mean + half])
+            assert g[key]["n"] == 3
+
+
+def test_paired_differences_against_coverage_and_the_random_control(built):
+    groups = built[1]["groups"]
+    cmaes = groups["cmaes / bald_mc"]
+    assert cmaes["vs_reference"]["group"] == "coverage / bald_mc"
+    mean, half = ci([0.62 - 0.51, 0.60 - 0.52, 0.58 - 0.48])
+    assert cmaes["vs_reference"]["final_miou"]["mean"] == pytest.approx(mean)
+    assert cmaes["vs_reference"]["final_miou"]["half"] == pytest.approx(half)
+    mean, half = ci([a - b for a, b in zip(AUC["cmaes / bald_mc"], AUC["cmaes / random"], strict=True)])
+    assert cmaes["vs_control"]["group"] == "cmaes / random"
+    assert cmaes["vs_control"]["auc_miou"]["mean"] == pytest.approx(mean)
+    assert cmaes["vs_control"]["auc_miou"]["half"] == pytest.approx(half)
+    assert cmaes["vs_control"]["auc_miou"]["n"] == 3
+    # coverage ran with bald_mc only: it is the reference of every acquisition.
+    random = groups["cmaes / random"]
+    assert random["vs_reference"]["group"] == "coverage / bald_mc" and random["vs_control"] is None
+    mean, _ = ci([a - b for a, b in zip(AUC["cmaes / random"], AUC["coverage / bald_mc"], strict=True)])
+    assert random["vs_reference"]["auc_miou"]["mean"] == pytest.approx(mean)
+    assert groups["coverage / bald_mc"]["vs_reference"] is None
+
+
+def test_images_to_reach_are_first_measured_points(built):
+    groups = built[1]["groups"]
+    target = sum(FINAL["coverage / bald_mc"]) / 3  # 0.503
+    reach = groups["cmaes / bald_mc"]["to_reach"]
+    assert reach["target_miou"] == pytest.approx(target)
+    # seed 0 has 0.50 (< 0.503) at 40 images and 0.60 at 80; seed 1: 0.56 at 80; seed 2: 0.58 at 120
+    assert reach["per_seed"] == {0: 80.0, 1: 80.0, 2: 120.0} and reach["reached"] == 3
+    assert reach["mean_images"] == pytest.approx(280 / 3)
+    assert groups["cmaes / random"]["to_reach"]["per_seed"] == {0: 90.0, 1: None, 2: None}
+    assert groups["coverage / bald_mc"]["to_reach"]["per_seed"] == {0: 150.0, 1: 150.0, 2: None}
+
+
+def test_time_and_signal_metrics(built):
+    _, summary = built
+    seconds = summary["seconds"]
+    assert seconds["jobs_total"] == pytest.approx(300 + 320 + 310 + 400 + 380 + 420 + 405 + 385 + 425)
+    assert seconds["job_median"] == pytest.approx(385) and seconds["jobs_timed"] == 9
+    assert seconds["shared_total"] == pytest.approx(150)  # pre-training and data set, shared by all: once
+    signal = summary["groups"]["cmaes / bald_mc"]["signals"]["signal_auroc"]
+    mean, half = ci([0.72, 0.68, 0.71])  # per seed the mean of iterations 1-3 (iteration 0 has none)
+    assert signal["mean"] == pytest.approx(mean) and signal["half"] == pytest.approx(half)
+    assert summary["groups"]["coverage / bald_mc"]["signals"] == {}
+    assert summary["groups"]["cmaes / bald_mc"]["mean"][1]["signal_auroc"] == pytest.approx((0.70 + 0.66 + 0.71) / 3)
+
+
+def test_report_files(built):
+    folder, _ = built
+    text = (folder / "report.md").read_text()
+    mean, half = ci(AUC["cmaes / bald_mc"])
+    final, final_half = ci(FINAL["cmaes / bald_mc"])
+    assert (
+        f"| cmaes / bald_mc | 3 | {mean:.3f} ± {half:.3f} | {final:.3f} ± {final_half:.3f} | 120 | 93 (3/3 seeds"
+        in text
+    )
+    assert "| cmaes / random | 3 |" in text and "not reached" not in text
+    assert "0 to 90 images" in text and "Time: 55.8 min of job time in all (9 timed jobs, median 6.4 min" in text
+    assert "| group | signal_auroc |" in text
+    assert (folder / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((folder / "report.json").read_text())["groups"]["cmaes / bald_mc"]["seeds"] == [0, 1, 2]
+
+
+def test_the_fixture_report_is_what_the_committed_records_give(built):
+    """The fixture's report files are committed next to its records; they must be rebuilt when either changes."""
+    folder, _ = built
+    for name in ("report.md", "report.json"):
+        assert (folder / name).read_text() == (FIXTURE / name).read_text(), f"rebuild {FIXTURE / name}"
+
+
+def _fake_job(folder: Path, shared: Path, overrides: list[str], curve: list[tuple[int, float]], finished=True):
+    from omegaconf import OmegaConf
+
+    (folder / "metrics").mkdir(parents=True)
+    (folder / "params.yaml").write_text(OmegaConf.to_yaml(compose_params(overrides)))
+    rows = [{"iteration": k, "labelled_images": x, "miou": y} for k, (x, y) in enumerate(curve)]
+    (folder / "metrics" / "evaluation.json").write_text(json.dumps({"inference": "deterministic", "iterations": rows}))
+    (folder / "metrics" / "summary.json").write_text(json.dumps({"final": {"miou": curve[-1][1]}}))
+    model = shared / "data" / "models" / "model_00"
+    model.mkdir(parents=True, exist_ok=True)
+    (shared / "complete.json").write_text(json.dumps({"stage": "pretrain", "seconds": 61.5}))
+    (folder / "data" / "models").mkdir(parents=True)
+    (folder / "data" / "models" / "model_00").symlink_to(model)
+    if finished:
+        (folder / "job.json").write_text(json.dumps({"seconds": {"mission@0": 10.5, "evaluate": 2.0}}))
+
+
+def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
+    shared = tmp_path / "sweeps" / "shared" / "pretrain-abc"
+    base = ["pretrain.enabled=false"]  # evaluation.inference: the method evaluation.json names
+    _fake_job(tmp_path / "sweeps/a/0-coverage", shared, [*base, "planner=coverage"], [(0, 0.3), (20, 0.4)])
+    _fake_job(tmp_path / "sweeps/a/1-cmaes", shared, [*base, "planner=cmaes", "seed=1"], [(0, 0.3), (10, 0.5)])
+    _fake_job(tmp_path / "sweeps/a/2-mcts", shared, [*base, "planner=mcts"], [(0, 0.3), (10, 0.5)], finished=False)
+    _fake_job(tmp_path / "sweeps/b/5-coverage", shared, [*base, "planner=coverage"], [(0, 0.3), (20, 0.4)])
+    dest = tmp_path / "docs" / "studies" / "s"
+    assert len(collect(tmp_path / "sweeps" / "a", dest)) == 2  # the unfinished mcts job is left out
+    collect(tmp_path / "sweeps" / "b", dest)  # the same coverage job from another sweep: one record
+    records = load_records(dest)
+    assert [r.config["planner"] for r in records] == ["cmaes", "coverage"]
+    cmaes = records[0]
+    assert cmaes.config["seed"] == 1 and cmaes.config["acquisition"] == "bald_mc"
+    assert cmaes.config["evaluation.inference"] == "deterministic" and cmaes.config["pretrain.enabled"] is False
+    assert cmaes.config["mission.start"] == "top_left" and cmaes.config["mapping.sensor_rate_hz"] == 0.0
+    assert cmaes.seconds == pytest.approx(12.5) and cmaes.shared_seconds == {"pretrain-abc": 61.5}
+    assert cmaes.rows == [
+        {"iteration": 0, "labelled_images": 0, "miou": 0.3},
+        {"iteration": 1, "labelled_images": 10, "miou": 0.5},
+    ]
+    assert record_of(tmp_path / "sweeps/a/1-cmaes").to_dict() == json.loads(
+        next((dest / "jobs").glob("cmaes-*.json")).read_text()
+    )
+    shutil.rmtree(tmp_path / "sweeps")  # the report needs only the records
+    study.main(["--all", str(tmp_path / "docs" / "studies")])
+    assert "| cmaes / bald_mc | 1 |" in (dest / "report.md").read_text()
+
+
+def test_bad_records_are_named(tmp_path):
+    with pytest.raises(DataError, match="no job records"):
+        load_records(tmp_path)
+    (tmp_path / "jobs").mkdir()
+    (tmp_path / "jobs" / "x.json").write_text(json.dumps({"config": {"planner": "a"}, "iterations": []}))
+    with pytest.raises(DataError, match=r"x\.json: 'config' must hold at least planner, acquisition and seed"):
+        load_records(tmp_path)
+    with pytest.raises(DataError, match="no finished job"):
+        collect(tmp_path, tmp_path / "out")
