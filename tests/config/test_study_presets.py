@@ -1,0 +1,88 @@
+"""The study presets (conf/experiment/study_*.yaml): their grids as Hydra's basic sweeper expands them
+(a cartesian product, the first parameter varying slowest) minus ``sweep.exclude``."""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+from ippal.config.compose import compose
+from ippal.sweep import excluded_by
+from tests.conftest import PROJECT_ROOT
+
+CONF = PROJECT_ROOT / "conf"
+KEYS = {"planner": "planner.name", "acquisition": "acquisition.name"}
+MAP_FREE = {"coverage", "local_random", "global_random"}
+"""Planners whose path does not depend on the acquisition function."""
+
+
+def jobs(preset: str) -> list[dict]:
+    """The jobs the sweep runs, in launch order: config-key -> value."""
+    raw = yaml.safe_load((CONF / "experiment" / f"{preset}.yaml").read_text())
+    params = raw["hydra"]["sweeper"]["params"]
+    names = list(params)
+    grid = itertools.product(*(str(params[n]).split(",") for n in names))
+    exclude = OmegaConf.create(raw["sweep"].get("exclude", []))
+    out = []
+    for values in grid:
+        point = {KEYS.get(n, n): yaml.safe_load(v) for n, v in zip(names, values, strict=True)}
+        cfg = OmegaConf.create({})
+        for key, value in {"acquisition.name": "bald_mc", **point}.items():
+            OmegaConf.update(cfg, key, value)
+        if excluded_by(cfg, exclude) is None:
+            out.append({"acquisition.name": "bald_mc", **point})
+    return out
+
+
+def stated_count(preset: str) -> int:
+    """The job count the preset's comment states (``N jobs (``)."""
+    return int(re.search(r"(\d+) jobs \(", (CONF / "experiment" / f"{preset}.yaml").read_text()).group(1))
+
+
+def key(job: dict) -> tuple:
+    return job["planner.name"], job["acquisition.name"], job["seed"]
+
+
+def test_planner_study_runs_each_job_once_and_the_decisive_ones_first():
+    core, rest = jobs("study_planners_core"), jobs("study_planners")
+    assert len(core) == stated_count("study_planners_core") == 21
+    assert len(rest) == stated_count("study_planners") == 54
+    assert not {key(j) for j in core} & {key(j) for j in rest}, "part 2 repeats no job of part 1"
+    wanted = {
+        (p, a, s)
+        for p in ("coverage", "cmaes", "mcts", "frontier", "local", "local_random", "global_random")
+        for a in ("bald_mc", "random", "uniform")
+        for s in range(5)
+        if a == "bald_mc" or p not in MAP_FREE
+    }
+    assert {key(j) for j in core} | {key(j) for j in rest} == wanted
+    assert {key(j) for j in core} == {(p, a, s) for p, a, s in wanted if p in ("coverage", "cmaes", "mcts") and s < 3}
+    assert [j["seed"] for j in rest] == sorted(j["seed"] for j in rest), "seeds 0-2 before 3-4"
+
+
+def test_acquisition_study_runs_coverage_once_per_seed():
+    grid = jobs("study_acquisition")
+    assert len(grid) == stated_count("study_acquisition") == 65
+    assert sorted(key(j) for j in grid if j["planner.name"] == "coverage") == [
+        ("coverage", "bald_mc", s) for s in range(5)
+    ]
+    assert len({j["acquisition.name"] for j in grid}) == 6
+
+
+@pytest.mark.parametrize(("preset", "count"), [("study_mapping", 36), ("study_robustness", 54)])
+def test_mapping_and_robustness_grids_compose(preset, count):
+    grid = jobs(preset)
+    assert len(grid) == stated_count(preset) == count
+    sweep_keys = [k for k in grid[0] if k not in ("seed", "planner.name", "acquisition.name")]
+    for job in grid:
+        if job["seed"] != 0 or job["planner.name"] != "cmaes":
+            continue  # one seed and planner: every value of the study's own factors
+        overrides = [f"experiment={preset}", "planner=cmaes", *(f"{k}={job[k]}" for k in sweep_keys)]
+        cfg = compose(overrides, CONF, config_name="sweep")  # validates the whole tree
+        for k in sweep_keys:
+            assert OmegaConf.select(cfg, k) == job[k]
+        assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == preset
