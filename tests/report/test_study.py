@@ -123,6 +123,7 @@ def test_report_files(built):
     assert "| cmaes / random | 3 |" in text and "not reached" not in text
     assert "0 to 90 images" in text and "Time: 55.8 min of job time in all (9 timed jobs, median 6.4 min" in text
     assert "| group | signal_auroc |" in text
+    assert "- **cmaes / bald_mc**: 40 → 0.690, 80 → 0.697, 120 → 0.723" in text  # (0.70 + 0.66 + 0.71) / 3, ...
     assert (folder / "report.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((folder / "report.json").read_text())["groups"]["cmaes / bald_mc"]["seeds"] == [0, 1, 2]
 
@@ -189,3 +190,20 @@ def test_bad_records_are_named(tmp_path):
         load_records(tmp_path)
     with pytest.raises(DataError, match="no finished job"):
         collect(tmp_path, tmp_path / "out")
+
+
+def test_the_report_is_logged_to_mlflow_on_request(tmp_path):
+    from mlflow.tracking import MlflowClient
+
+    folder = tmp_path / "study_small"
+    shutil.copytree(FIXTURE, folder)
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    study.main([str(folder), "--tracking-uri", uri])
+    client = MlflowClient(uri)
+    experiment = client.get_experiment_by_name("study_small")
+    (run,) = client.search_runs([experiment.experiment_id])
+    assert run.data.tags["ippal.step"] == "report" and run.info.status == "FINISHED"
+    assert run.data.metrics["cmaes_bald_mc/auc_miou"] == pytest.approx(ci(AUC["cmaes / bald_mc"])[0])
+    assert "coverage_bald_mc/d_auc_vs_reference" not in run.data.metrics  # the reference itself
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"report.md", "report.png", "report.json"}
+    assert list(tmp_path.glob("mlartifacts/**/report.md")), "artifacts beside the database"

@@ -32,7 +32,13 @@ class Interval:
     n: int
 
     def to_dict(self) -> dict[str, float | int]:
-        return {"mean": self.mean, "ci95": [self.mean - self.half, self.mean + self.half], "half": self.half, "std": self.std, "n": self.n}
+        return {
+            "mean": self.mean,
+            "ci95": [self.mean - self.half, self.mean + self.half],
+            "half": self.half,
+            "std": self.std,
+            "n": self.n,
+        }
 
     def text(self, digits: int = 3) -> str:
         """``0.512 ± 0.021`` (the interval's half width), ``0.512`` for one value, ``n/a`` for none."""

@@ -336,6 +336,13 @@ def markdown(summary: dict[str, Any], title: str) -> str:
     lines += ["", "![curves](report.png)", "", "Per iteration (mean over seeds: labelled images → mIoU):", ""]
     for name, g in sorted(summary["groups"].items()):
         lines.append(f"- **{name}**: " + ", ".join(f"{r['labelled_images']:.0f} → {r['miou']:.3f}" for r in g["mean"]))
+    for key in signal_keys:
+        lines += ["", f"Per iteration (mean over seeds: labelled images → {key}):", ""]
+        for name, g in sorted(summary["groups"].items()):
+            if key in g["signals"]:
+                points = [(r["labelled_images"], r.get(key)) for r in g["mean"]]
+                text = ", ".join(f"{x:.0f} → {v:.3f}" for x, v in points if v is not None and math.isfinite(v))
+                lines.append(f"- **{name}**: {text}")
     out: list[str] = []
     for line in lines:  # no two blank lines in a row (the constant line may be empty)
         if line or (out and out[-1]):
@@ -380,14 +387,20 @@ def build(study_dir: Path, title: str | None = None, reference: str = "coverage"
 
 def log_report(uri: str, experiment: str, folder: Path, summary: dict[str, Any], create: bool = False) -> None:
     """Log the report's files and each group's scores to MLflow as a ``report`` run of ``experiment``
-    (created when ``create``; otherwise nothing is logged where it does not exist)."""
-    from ippal.tracking.store import ensure_experiment, open_client
+    (created when ``create``, with its artifacts in ``mlartifacts/`` beside a SQLite database; otherwise
+    nothing is logged where it does not exist)."""
+    from ippal.tracking.store import ensure_experiment, open_client, sqlite_path
 
     client = open_client(uri, "tracking.uri")
     found = client.get_experiment_by_name(experiment)
     if found is None and not create:
         return
-    experiment_id = found.experiment_id if found is not None else ensure_experiment(client, experiment, None)
+    if found is None:
+        database = sqlite_path(uri)  # artifacts beside a SQLite database, as the sweeps keep them
+        artifacts = (Path(database).parent / "mlartifacts").resolve().as_uri() if database else None
+        experiment_id = ensure_experiment(client, experiment, artifacts)
+    else:
+        experiment_id = found.experiment_id
     run = client.create_run(experiment_id, run_name=f"report-{folder.name}", tags={"ippal.step": "report"})
     for name, g in summary["groups"].items():
         key = re.sub(r"[^0-9A-Za-z_.\-/ ]", "-", name.replace(" / ", "_").replace(" ", ""))
