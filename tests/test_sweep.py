@@ -184,6 +184,105 @@ def test_report_images_to_reach_coverage(tmp_path):
     assert summarise([])["groups"] == {}
 
 
+def test_sweep_callback_pickles_without_its_server_handle():
+    """joblib pickles Hydra's callbacks into its workers; a running server's handle must not go along."""
+    import pickle
+    import threading
+
+    from ippal.sweep import SweepCallback
+
+    callback = SweepCallback(tracking="server", port=5080)
+    callback.server = threading.Lock()  # stands for the Popen handle: not picklable
+    copy = pickle.loads(pickle.dumps(callback))
+    assert copy.server is None and copy.tracking == "server" and copy.port == 5080
+    assert callback.server is not None
+
+
+def test_an_unreachable_tracking_server_stops_the_sweep_before_any_job(project_root, tmp_path):
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    started = time.monotonic()
+    result = sweep(project_root, tmp_path, "planner=coverage", "seed=0", f"tracking.uri=http://127.0.0.1:{port}")
+    assert result.returncode != 0
+    assert f"'tracking.uri' = 'http://127.0.0.1:{port}'" in result.stderr, result.stderr[-3000:]
+    assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"
+    assert time.monotonic() - started < 120  # not minutes of retries per request
+
+
+def test_server_mode_refuses_a_busy_port(project_root, tmp_path):
+    """A server left by an interrupted sweep must not silently receive the new sweep's runs."""
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        result = sweep(
+            project_root, tmp_path, "planner=coverage", "seed=0", "sweep.tracking=server", f"sweep.port={port}"
+        )
+    assert result.returncode != 0
+    assert f"sweep.port={port}" in result.stderr and "already in use" in result.stderr
+
+
+def test_the_slurm_launcher_submits_the_settings_a_user_changes(project_root, tmp_path):
+    """``hydra/launcher=slurm`` up to the ``sbatch`` call (there is no Slurm here): a stand-in ``sbatch``
+    keeps the script submitit wrote and refuses the job; the script carries the documented overrides.
+    (submitit looks for ``srun`` first: a stand-in that fails if called.)"""
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    bin_dir, script = tmp_path / "bin", tmp_path / "submitted.sh"
+    bin_dir.mkdir()
+    (bin_dir / "sbatch").write_text(f'#!/bin/sh\ncp "$1" {script}\necho "sbatch: error: no Slurm here" >&2\nexit 1\n')
+    (bin_dir / "srun").write_text("#!/bin/sh\nexit 1\n")
+    for tool in ("sbatch", "srun"):
+        (bin_dir / tool).chmod(0o755)
+    env = sweep_env(project_root, PATH=f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    result = subprocess.run(
+        sweep_command(
+            "hydra/launcher=slurm",
+            "hydra.launcher.partition=gpu",
+            "hydra.launcher.account=proj",
+            "hydra.launcher.qos=normal",
+            "+hydra.launcher.additional_parameters.mail_type=END",
+            "hydra.launcher.timeout_min=90",
+            "hydra.launcher.cpus_per_task=4",
+            "hydra.launcher.gpus_per_node=0",
+            "hydra.launcher.mem_gb=16",
+            "hydra.launcher.array_parallelism=2",
+            "hydra.launcher.setup=[source /opt/venv/bin/activate]",
+            "planner=coverage,global_random",
+            "seed=0,1,2",
+            "tracking.enabled=false",
+        ),
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode != 0 and "no Slurm here" in result.stderr, result.stderr[-3000:]
+    sbatch = script.read_text()
+    for line in (
+        "#SBATCH --partition=gpu",
+        "#SBATCH --account=proj",
+        "#SBATCH --qos=normal",
+        "#SBATCH --mail-type=END",
+        "#SBATCH --time=90",
+        "#SBATCH --cpus-per-task=4",
+        "#SBATCH --gpus-per-node=0",
+        "#SBATCH --mem=16GB",
+        "#SBATCH --array=0-5%2",  # 6 jobs, 2 at a time
+        "source /opt/venv/bin/activate",
+    ):
+        assert line in sbatch.splitlines(), (line, sbatch)
+    # Every job's folder and submitit's files under the folder the sweep was started from.
+    assert f"#SBATCH --output={tmp_path}/sweeps/study/.submitit/%A_%a/%A_%a_0_log.out" in sbatch.splitlines()
+    assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"
+
+
 def test_exclude_entries_match_every_key_of_one_entry():
     from omegaconf import OmegaConf
 
