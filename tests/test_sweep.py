@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
-from ippal.report.sweep import summarise, write_report
+from ippal.report.study import summarise
+from ippal.report.sweep import write_report
 
 
 def sweep_command(*overrides: str) -> list[str]:
@@ -160,6 +161,8 @@ def _fake_job(folder: Path, planner: str, seed: int, curve: list[tuple[int, floa
         for k, (x, y) in enumerate(curve)
     ]
     (folder / "metrics" / "evaluation.json").write_text(json.dumps({"iterations": rows}))
+    (folder / "metrics" / "summary.json").write_text("{}")
+    (folder / "job.json").write_text(json.dumps({"seconds": {"mission@0": 60.0}}))
 
 
 def test_report_images_to_reach_coverage(tmp_path):
@@ -167,14 +170,17 @@ def test_report_images_to_reach_coverage(tmp_path):
     _fake_job(tmp_path / "b", "coverage", 1, [(0, 0.3), (50, 0.45), (100, 0.5)])
     _fake_job(tmp_path / "c", "cmaes", 0, [(0, 0.3), (40, 0.5), (80, 0.6)])
     _fake_job(tmp_path / "d", "cmaes", 1, [(0, 0.3), (40, 0.4), (80, 0.6)])
+    (tmp_path / "e" / "metrics").mkdir(parents=True)  # a job without results: left out
     write_report(tmp_path)
     summary = json.loads((tmp_path / "report.json").read_text())
     cmaes = summary["groups"]["cmaes / bald_mc"]
-    assert cmaes["to_reach_coverage"]["target_miou"] == pytest.approx(0.5)
-    # seed 0 reaches 0.5 at 40 images, seed 1 at 40 + (0.1 / 0.2) * 40 = 60
-    assert cmaes["to_reach_coverage"]["mean_images"] == pytest.approx(50.0)
-    assert summary["groups"]["coverage / bald_mc"]["final_miou"] == pytest.approx([0.5, 0.0])
-    assert "cmaes / bald_mc | 2 |" in (tmp_path / "report.md").read_text()
+    assert cmaes["to_reach"]["target_miou"] == pytest.approx(0.5)
+    # seed 0 reaches 0.5 at its measured 40 images, seed 1 first at 80 (not interpolated)
+    assert cmaes["to_reach"]["mean_images"] == pytest.approx(60.0)
+    assert summary["groups"]["coverage / bald_mc"]["final_miou"]["mean"] == pytest.approx(0.5)
+    assert summary["common_range"] == [0.0, 80.0]
+    assert "| cmaes / bald_mc | 2 |" in (tmp_path / "report.md").read_text()
+    assert "(4 jobs)" in (tmp_path / "report.md").read_text()
     assert summarise([])["groups"] == {}
 
 
@@ -275,3 +281,41 @@ def test_the_slurm_launcher_submits_the_settings_a_user_changes(project_root, tm
     # Every job's folder and submitit's files under the folder the sweep was started from.
     assert f"#SBATCH --output={tmp_path}/sweeps/study/.submitit/%A_%a/%A_%a_0_log.out" in sbatch.splitlines()
     assert not list(tmp_path.glob("sweeps/study/*/data")), "no job ran"
+
+
+def test_exclude_entries_match_every_key_of_one_entry():
+    from omegaconf import OmegaConf
+
+    from ippal.core.errors import ConfigError
+    from ippal.sweep import excluded_by
+    from tests.conftest import compose_params
+
+    params = compose_params(["planner=coverage", "acquisition=entropy", "seed=2"])
+    exclude = OmegaConf.create(
+        [
+            {"planner.name": "cmaes"},  # another planner
+            {"planner.name": "coverage", "acquisition.name": ["bald_mc", "novelty"]},  # another acquisition
+            {"planner.name": ["mcts", "coverage"], "acquisition.name": ["novelty", "entropy"], "seed": [2, 3]},
+        ]
+    )
+    assert excluded_by(params, exclude) == 2
+    assert excluded_by(params, exclude[:2]) is None
+    assert excluded_by(params, []) is None
+    assert excluded_by(params, OmegaConf.create([{"mission.start": "top_left", "seed": 2.0}])) == 0
+    with pytest.raises(ConfigError, match=r"sweep\.exclude\[0\]\.planner\.nmae"):
+        excluded_by(params, OmegaConf.create([{"planner.nmae": "coverage"}]))
+
+
+def test_excluded_jobs_do_not_run(project_root, tmp_path):
+    result = sweep(
+        project_root,
+        tmp_path,
+        "planner=coverage",
+        "acquisition=bald_mc,entropy",
+        "seed=0",
+        "tracking.enabled=false",
+        "sweep.exclude=[{planner.name: coverage}]",
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stderr.count("is excluded by sweep.exclude[0]: not run") == 2, result.stderr[-3000:]
+    assert not list(tmp_path.glob("sweeps/study/*/data")) and not list(tmp_path.glob("sweeps/study/*/params.yaml"))
