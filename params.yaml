@@ -224,6 +224,7 @@ acquisition:
   _target_: ippal.acquisition.uncertainty.BALD
   name: bald_mc
   unobserved_prior: 0.1
+  prior_quantile: 0.9
 planner:
   _target_: ippal.planning.cmaes_planner.CMAESPlanner
   name: cmaes

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from ippal.acquisition.base import Acquisition
+from ippal.acquisition.base import DEFAULT_PRIOR_QUANTILE, Acquisition
 from ippal.learning.inference import Needs, Prediction
 
 
@@ -78,8 +78,9 @@ class Novelty(Acquisition):
         chunk: int = 8192,
         unobserved_prior: float | None = None,
         seed: int = 0,
+        prior_quantile: float | None = DEFAULT_PRIOR_QUANTILE,
     ) -> None:
-        super().__init__(unobserved_prior)
+        super().__init__(unobserved_prior, prior_quantile)
         if k < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         self.k = int(k)

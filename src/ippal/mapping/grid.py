@@ -17,7 +17,8 @@ class MappingConfig:
     """Cell side in metres; may be coarser than the world's pixels (predictions are area-averaged)."""
     informed_prior: bool = True
     """Before each mission, re-fuse every earlier collected image with the current model (the paper's
-    informed map prior); false starts every mission from a uniform prior (ablation)."""
+    informed map prior), each counted in the training-count map T; false starts every mission from an
+    empty map: uniform semantics, no acquisition scores and T = 0 everywhere (the paper's ablation)."""
     sensor_rate_hz: float = 0.0
     """Continuous sensor stream: images taken at this rate between waypoints are mapped (not kept for
     training). 0 disables the stream (the paper's default)."""

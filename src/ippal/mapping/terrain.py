@@ -186,7 +186,7 @@ class TerrainMap:
             y = y1
 
     def count_training(self, rect: CellRect) -> None:
-        """Count a training image in T without fusing a prediction (maps without an informed prior)."""
+        """Count a training image in T without fusing a prediction."""
         self.train_counts = increment_counts(self.train_counts, rect)
         self.updates.append(rect)
 

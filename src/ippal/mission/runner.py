@@ -15,6 +15,7 @@ import numpy as np
 
 from ippal.core.errors import IppalError
 from ippal.core.progress import Progress
+from ippal.mapping.prior import UnobservedPrior
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
@@ -28,13 +29,15 @@ logger = logging.getLogger(__name__)
 
 @dataclass
 class FlightLog:
-    """What happened: imaged poses (N, 3), the images, per-leg costs and per-decision planning times."""
+    """What happened: imaged poses (N, 3), the images, per-leg costs, per-decision planning times and
+    the unobserved prior each decision used (acquisition-layer units)."""
 
     poses: list[np.ndarray] = field(default_factory=list)
     images: list[np.ndarray] = field(default_factory=list)
     budget_left_s: list[float] = field(default_factory=list)
     leg_costs_s: list[float] = field(default_factory=list)
     plan_ms: list[float] = field(default_factory=list)
+    priors: list[float] = field(default_factory=list)
     stream_images: int = 0
     stop_reason: str = ""
 
@@ -72,11 +75,14 @@ def fly(
     tmap: TerrainMap,
     cfg: MissionConfig,
     score_name: str,
-    unobserved_prior: float,
+    unobserved_prior: float | UnobservedPrior,
     sensor_rate_hz: float = 0.0,
     label: str = "mission",
 ) -> FlightLog:
     """Fly one mission; fuses into ``tmap`` in place and returns the log.
+
+    ``unobserved_prior`` is the score planners assume for cells never observed: a fixed value, or an
+    :class:`UnobservedPrior` evaluated on ``tmap`` at every decision (a quantile of the observed cells).
 
     Progress (:mod:`ippal.core.progress`): a bar over the flight-time budget (seconds flown of
     ``cfg.budget_s``, images collected) and a log line every minute, labelled ``label``.
@@ -95,7 +101,7 @@ def fly(
             tmap,
             cfg,
             score_name,
-            unobserved_prior,
+            unobserved_prior if isinstance(unobserved_prior, UnobservedPrior) else UnobservedPrior(unobserved_prior),
             sensor_rate_hz,
             progress,
         )
@@ -110,7 +116,7 @@ def _fly(
     tmap: TerrainMap,
     cfg: MissionConfig,
     score_name: str,
-    unobserved_prior: float,
+    unobserved_prior: UnobservedPrior,
     sensor_rate_hz: float,
     progress: Progress,
 ) -> FlightLog:
@@ -134,10 +140,12 @@ def _fly(
         if len(log.poses) >= cfg.max_images:
             log.stop_reason = f"max_images ({cfg.max_images}) reached"
             break
-        state = PlannerState(
-            used, budget - cfg.capture_time_s, tmap, score_name, unobserved_prior, percept.scores, len(log.poses) - 1
-        )
         started = time.perf_counter()
+        prior = unobserved_prior.value(tmap, score_name)
+        log.priors.append(prior)
+        state = PlannerState(
+            used, budget - cfg.capture_time_s, tmap, score_name, prior, percept.scores, len(log.poses) - 1
+        )
         goal = planner.next_pose(state)
         log.plan_ms.append((time.perf_counter() - started) * 1000.0)
         if goal is None:

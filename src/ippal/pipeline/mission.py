@@ -1,7 +1,9 @@
 """Step ``mission@i``: fly mission i with model i, collecting training images under the budget.
 
-Inputs: the world, model i, the labelled set before mission i (for the informed map prior, the
-training counts and the novelty database). Outputs ``data/missions/mission_ii/``:
+Inputs: the world, model i, the labelled set before mission i (for the informed map prior with its
+training counts, and the novelty database). With ``mapping.informed_prior: false`` every mission
+starts from an empty map: no semantics, no acquisition scores and no training counts (the paper's
+ablation). Outputs ``data/missions/mission_ii/``:
 
 * ``collected/``: the images taken (unlabelled image set; poses in the manifest),
 * ``maps/``: the terrain map layers at the end of the mission,
@@ -29,6 +31,7 @@ from ippal.core.jsonio import write_json
 from ippal.core.seeding import derive_seed, rng_for
 from ippal.learning.models import load_checkpoint
 from ippal.mapping.grid import Grid, MappingConfig
+from ippal.mapping.prior import UnobservedPrior
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
@@ -77,6 +80,27 @@ def fuse_images(
             )
 
 
+def initial_map(
+    perception: Perception,
+    earlier: ImageSet,
+    grid: Grid,
+    footprint_m: tuple[float, float],
+    layer: str,
+    mapping_cfg: MappingConfig,
+    num_classes: int,
+) -> TerrainMap:
+    """The terrain map a mission starts from.
+
+    ``mapping.informed_prior: true``: every earlier labelled image re-fused with the current model, each
+    counted in the training-count map T. false: an empty map (semantic and acquisition layers, hit
+    counts and T all empty), whatever was collected before.
+    """
+    tmap = TerrainMap(grid, num_classes, (layer,), mapping_cfg.logodds_dtype)
+    if mapping_cfg.informed_prior and len(earlier):
+        fuse_images(perception, tmap, earlier, grid, footprint_m, layer, training=True)
+    return tmap
+
+
 def build_feature_database(
     perception: Perception, acquisition: Acquisition, earlier: ImageSet, pretrain: ImageSet | None, seed: int
 ) -> int:
@@ -116,7 +140,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     earlier = ImageSet.load(layout.labelled(iteration - 1))
     perception = Perception(checkpoint, inference, acquisition, derive_seed(seed, "mission", iteration))
     layer = acquisition.layer
-    prior_score = acquisition.prior_for(world.classes.num_classes)
+    unobserved = UnobservedPrior(acquisition.prior_for(world.classes.num_classes), acquisition.prior_quantile)
     footprint = camera.footprint_size_m()
     grid = Grid.for_world(world.size_m, mapping_cfg.cell_m)
 
@@ -126,21 +150,17 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         database_images = build_feature_database(
             perception, acquisition, earlier, pretrain, derive_seed(seed, "novelty", iteration)
         )
-    tmap = TerrainMap(grid, world.classes.num_classes, (layer,), mapping_cfg.logodds_dtype)
+    # Per-mission state (the random control's generator and running mean) starts before the first score.
+    acquisition.start_mission(derive_seed(seed, "acquisition", iteration))
+    tmap = initial_map(perception, earlier, grid, footprint, layer, mapping_cfg, world.classes.num_classes)
     prior_map = None
     if mapping_cfg.informed_prior and len(earlier):
-        fuse_images(perception, tmap, earlier, grid, footprint, layer, training=True)
         prior_map = map_picture(
             tmap,
             world.classes,
             f"informed prior before mission {iteration}: "
             f"{len(earlier)} earlier images, re-fused with model {iteration}",
         )
-    elif len(earlier):
-        # Without the informed prior the semantic and acquisition layers start uniform, but the
-        # training-count map still knows where training images were taken.
-        for pose in earlier.poses:
-            tmap.count_training(grid.footprint(pose[0], pose[1], footprint))
 
     context = MissionContext(
         camera.pose_bounds(world.size_m),
@@ -171,7 +191,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
             tmap,
             mission_cfg,
             layer,
-            prior_score,
+            unobserved,
             mapping_cfg.sensor_rate_hz,
             label=f"mission {iteration}",
         )
@@ -232,6 +252,7 @@ def _metrics(
     log: FlightLog, cfg: MissionConfig, earlier: int, database_images: int, tmap: TerrainMap, layer: str
 ) -> dict:
     observed = tmap.hits > 0
+    priors = np.asarray(log.priors, np.float64)
     return {
         "images": len(log.poses),
         "path_length_m": round(log.path_length_m, 3),
@@ -242,5 +263,9 @@ def _metrics(
         "novelty_database_images": database_images,
         "mapped_fraction": float(observed.mean()),
         f"mean_{layer}_observed": float(tmap.means[layer][observed].mean()) if observed.any() else math.nan,
+        # The unobserved-cell score the planner assumed (acquisition.prior_quantile: it follows the map).
+        "unobserved_prior_median": float(np.median(priors)) if priors.size else math.nan,
+        "unobserved_prior_min": float(priors.min()) if priors.size else math.nan,
+        "unobserved_prior_max": float(priors.max()) if priors.size else math.nan,
         "stop_reason": log.stop_reason,
     }

@@ -15,6 +15,10 @@ Footprint sums come from summed-area tables (:class:`ippal.mapping.sums.SummedAr
 from the map's update log: only the blocks under the last fused image are recomputed, so a decision
 costs O(blocks), not O(cells), even on a 6000 x 6000 map. Footprint edges that fall inside a block are
 handled by interpolating the table bilinearly, exact for layers that are constant within blocks.
+
+The unobserved prior may change between decisions (``acquisition.prior_quantile``): the block sums
+keep the observed cells' scores and the unobserved cell counts apart, score = observed sum + prior x
+unobserved cells, so a new prior costs one O(blocks) table rebuild, no pass over the cells.
 """
 
 from __future__ import annotations
@@ -32,7 +36,11 @@ STRIP_CELLS = 2**21  # map cells summed at a time when the block sums are built
 
 
 class BlockMaps:
-    """Block sums of the score layer (with the unobserved prior), of T, and of observed cells."""
+    """Block sums of the score layer (with the unobserved prior), of T, and of observed cells.
+
+    ``observed_score`` sums the acquisition means of the observed cells of each block, ``observed``
+    counts them, ``area`` counts all cells; ``score = observed_score + prior * (area - observed)``.
+    """
 
     def __init__(self, tmap: TerrainMap, layer: str, prior: float, block: int) -> None:
         self.tmap = tmap
@@ -41,7 +49,7 @@ class BlockMaps:
         self.block = max(1, int(block))
         h, w = tmap.grid.shape
         self.bh, self.bw = math.ceil(h / self.block), math.ceil(w / self.block)
-        self.score = np.zeros((self.bh, self.bw), np.float64)
+        self.observed_score = np.zeros((self.bh, self.bw), np.float64)
         self.train = np.zeros((self.bh, self.bw), np.float64)
         self.observed = np.zeros((self.bh, self.bw), np.float64)
         self.area = np.zeros((self.bh, self.bw), np.float64)
@@ -58,21 +66,33 @@ class BlockMaps:
         y0, y1, x0, x1 = by0 * b, min(by1 * b, h), bx0 * b, min(bx1 * b, w)
         hits = self.tmap.hits[y0:y1, x0:x1]
         observed = hits > 0
-        score = np.where(observed, self.tmap.means[self.layer][y0:y1, x0:x1], np.float32(self.prior))
+        score = np.where(observed, self.tmap.means[self.layer][y0:y1, x0:x1], np.float32(0.0))
         train = self.tmap.train_counts[y0:y1, x0:x1]
         ph, pw = (by1 - by0) * b - (y1 - y0), (bx1 - bx0) * b - (x1 - x0)
         ones = np.ones_like(score, dtype=np.float64)
-        for target, values in ((self.score, score), (self.train, train), (self.observed, observed), (self.area, ones)):
+        targets = ((self.observed_score, score), (self.train, train), (self.observed, observed), (self.area, ones))
+        for target, values in targets:
             padded = np.pad(values.astype(np.float64), ((0, ph), (0, pw)))
             target[by0:by1, bx0:bx1] = padded.reshape(by1 - by0, b, bx1 - bx0, b).sum(axis=(1, 3))
+
+    @property
+    def score(self) -> np.ndarray:
+        """(bh, bw) float64 block sums of the score layer, unobserved cells at :attr:`prior`."""
+        return self.observed_score + self.prior * (self.area - self.observed)
 
     def _tables(self) -> None:
         self.score_sat = SummedArea(self.score)
         self.train_sat = SummedArea(self.train)
 
-    def sync(self) -> None:
-        """Bring the block sums up to date with the rectangles fused since the last call."""
+    def sync(self, prior: float | None = None) -> None:
+        """Bring the block sums up to date with the rectangles fused since the last call and, if given,
+        with a new unobserved ``prior``."""
         updates = self.tmap.updates[self._seen :]
+        if prior is not None and float(prior) != self.prior:
+            self.prior = float(prior)
+            if not updates:
+                self._tables()
+                return
         if not updates:
             return
         b = self.block
@@ -106,8 +126,9 @@ class Objective:
         self.block_m = block * self.cell
         self.footprint_area_cells = (footprint_m[0] / self.cell) * (footprint_m[1] / self.cell)
 
-    def sync(self) -> None:
-        self.maps.sync()
+    def sync(self, prior: float | None = None) -> None:
+        """Catch up with the map (and with a new unobserved ``prior``, if given); once per decision."""
+        self.maps.sync(prior)
 
     def _corners(self, xy: np.ndarray) -> tuple[np.ndarray, ...]:
         hw, hh = self.footprint_m[0] / 2, self.footprint_m[1] / 2
@@ -173,10 +194,11 @@ class MapPlanner(Planner):
         self.objective = None
 
     def objective_for(self, state: PlannerState) -> Objective:
-        """The mission's objective over ``state.maps``, up to date with every image fused so far."""
+        """The mission's objective over ``state.maps``, up to date with every image fused so far and
+        with the decision's unobserved prior."""
         if self.objective is None or self.objective.tmap is not state.maps:
             self.objective = Objective(
                 state.maps, state.score_name, state.unobserved_prior, self.ctx.footprint_m, self.blocks_per_footprint
             )
-        self.objective.sync()
+        self.objective.sync(state.unobserved_prior)
         return self.objective
