@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from ippal.core.imageset import ImageSet
@@ -17,6 +18,13 @@ VARIANTS = {
     "entropy+frontier": ["acquisition=entropy", "planner=frontier"],
     "novelty+local+stream": ["acquisition=novelty", "planner=local", "mapping.sensor_rate_hz=0.5"],
     "bald+cmaes+no-prior": ["planner=cmaes", "planner.maxiter=5", "mapping.informed_prior=false"],
+    "random+frontier": ["acquisition=random", "planner=frontier"],
+    "uniform+mcts+fixed-prior": [
+        "acquisition=uniform",
+        "acquisition.prior_quantile=null",
+        "planner=mcts",
+        "planner.simulations=50",
+    ],
 }
 
 
@@ -36,8 +44,17 @@ def test_variant_runs_end_to_end(name, tmp_path):
         assert (tmp_path / "data/missions/mission_01/maps/novelty.npy").exists()
     if "stream" in name:
         assert metrics["stream_images"] > 0
+    if name.startswith("uniform"):  # a constant layer; the fixed prior 0.1 at every decision
+        assert metrics["mean_uncertainty_observed"] == pytest.approx(0.01)
+        assert metrics["unobserved_prior_min"] == metrics["unobserved_prior_max"] == pytest.approx(0.1)
+    elif name.startswith("random"):  # the 0.9-quantile of i.i.d. scores lies above their mean
+        assert 0 < metrics["mean_uncertainty_observed"] < metrics["unobserved_prior_median"]
     if "no-prior" in name:
         assert not (tmp_path / "data/pictures/mission_01/prior.png").exists()
+        # An empty start, T included: T counts only this mission's images, exactly where they were mapped.
+        maps = tmp_path / "data/missions/mission_01/maps"
+        assert metrics["earlier_images"] > 0
+        np.testing.assert_array_equal(np.load(maps / "train_counts.npy"), np.load(maps / "hits.npy"))
     else:
         assert (tmp_path / "data/pictures/mission_01/prior.png").exists()
 

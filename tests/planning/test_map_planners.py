@@ -122,3 +122,26 @@ def test_incremental_block_sums_follow_fusions():
     assert obj.train_sums(np.array([64.0, 64.0]))[()] == pytest.approx(32 * 32)
     fresh = Objective(tmap, "uncertainty", 0.5, (32.0, 32.0))
     np.testing.assert_allclose(fresh.maps.score_sat.table, obj.maps.score_sat.table)
+
+
+def test_a_new_unobserved_prior_gives_the_sums_of_an_objective_built_with_it():
+    """The prior may change at every decision (acquisition.prior_quantile): observed sums stay, unobserved
+    cells count with the new prior, as if the objective had been built with it."""
+    ctx = context(size_m=(128.0, 128.0), cell=1.0)
+    tmap = TerrainMap(ctx.grid, 2)
+    rect = ctx.grid.footprint(64.0, 64.0, (32.0, 32.0))
+    tmap.fuse(Observation(rect, np.full((2, 32, 32), 0.5, np.float32), {"uncertainty": np.full((32, 32), 2.0)}, True))
+    obj = Objective(tmap, "uncertainty", 0.5, (32.0, 32.0))
+    half_seen = np.array([80.0, 64.0])  # 16 x 32 observed cells at 2.0, 16 x 32 unobserved
+    assert obj.score_sums(half_seen)[()] == pytest.approx(2.0 * 512 + 0.5 * 512)
+    obj.sync(0.01)
+    assert obj.score_sums(half_seen)[()] == pytest.approx(2.0 * 512 + 0.01 * 512)
+    assert obj.score_sums(np.array([64.0, 64.0]))[()] == pytest.approx(2.0 * 1024)  # fully observed: unchanged
+    fresh = Objective(tmap, "uncertainty", 0.01, (32.0, 32.0))
+    np.testing.assert_allclose(obj.maps.score_sat.table, fresh.maps.score_sat.table)
+    # A new prior and a new image in one sync.
+    tmap.fuse(Observation(rect, np.full((2, 32, 32), 0.5, np.float32), {"uncertainty": np.zeros((32, 32))}, True))
+    obj.sync(3.0)
+    np.testing.assert_allclose(
+        obj.maps.score_sat.table, Objective(tmap, "uncertainty", 3.0, (32.0, 32.0)).maps.score_sat.table
+    )
