@@ -132,6 +132,12 @@ def test_a_new_unobserved_prior_gives_the_sums_of_an_objective_built_with_it():
     rect = ctx.grid.footprint(64.0, 64.0, (32.0, 32.0))
     tmap.fuse(Observation(rect, np.full((2, 32, 32), 0.5, np.float32), {"uncertainty": np.full((32, 32), 2.0)}, True))
     obj = Objective(tmap, "uncertainty", 0.5, (32.0, 32.0))
+    # A fixed prior: the block sums are those of the score layer, to the last bit (paths as before issue 12).
+    direct = tmap.score_layer("uncertainty", 0.5).astype(np.float64)
+    b = obj.maps.block
+    np.testing.assert_array_equal(obj.maps.score, direct.reshape(128 // b, b, 128 // b, b).sum(axis=(1, 3)))
+    obj.sync(0.5)  # the same prior again: nothing recomputed
+    np.testing.assert_array_equal(obj.maps.score, direct.reshape(128 // b, b, 128 // b, b).sum(axis=(1, 3)))
     half_seen = np.array([80.0, 64.0])  # 16 x 32 observed cells at 2.0, 16 x 32 unobserved
     assert obj.score_sums(half_seen)[()] == pytest.approx(2.0 * 512 + 0.5 * 512)
     obj.sync(0.01)

@@ -38,8 +38,10 @@ STRIP_CELLS = 2**21  # map cells summed at a time when the block sums are built
 class BlockMaps:
     """Block sums of the score layer (with the unobserved prior), of T, and of observed cells.
 
-    ``observed_score`` sums the acquisition means of the observed cells of each block, ``observed``
-    counts them, ``area`` counts all cells; ``score = observed_score + prior * (area - observed)``.
+    ``score`` sums the layer with unobserved cells at :attr:`prior` directly (with a fixed prior the
+    sums are those of the map, to the last bit); ``observed_score`` sums the observed cells only,
+    ``observed`` counts them and ``area`` counts all cells, so that a new prior gives
+    ``score = observed_score + prior * (area - observed)`` without reading the cells.
     """
 
     def __init__(self, tmap: TerrainMap, layer: str, prior: float, block: int) -> None:
@@ -49,6 +51,7 @@ class BlockMaps:
         self.block = max(1, int(block))
         h, w = tmap.grid.shape
         self.bh, self.bw = math.ceil(h / self.block), math.ceil(w / self.block)
+        self.score = np.zeros((self.bh, self.bw), np.float64)
         self.observed_score = np.zeros((self.bh, self.bw), np.float64)
         self.train = np.zeros((self.bh, self.bw), np.float64)
         self.observed = np.zeros((self.bh, self.bw), np.float64)
@@ -66,19 +69,22 @@ class BlockMaps:
         y0, y1, x0, x1 = by0 * b, min(by1 * b, h), bx0 * b, min(bx1 * b, w)
         hits = self.tmap.hits[y0:y1, x0:x1]
         observed = hits > 0
-        score = np.where(observed, self.tmap.means[self.layer][y0:y1, x0:x1], np.float32(0.0))
+        means = self.tmap.means[self.layer][y0:y1, x0:x1]
+        score = np.where(observed, means, np.float32(self.prior))
+        observed_score = np.where(observed, means, np.float32(0.0))
         train = self.tmap.train_counts[y0:y1, x0:x1]
         ph, pw = (by1 - by0) * b - (y1 - y0), (bx1 - bx0) * b - (x1 - x0)
         ones = np.ones_like(score, dtype=np.float64)
-        targets = ((self.observed_score, score), (self.train, train), (self.observed, observed), (self.area, ones))
+        targets = (
+            (self.score, score),
+            (self.observed_score, observed_score),
+            (self.train, train),
+            (self.observed, observed),
+            (self.area, ones),
+        )
         for target, values in targets:
             padded = np.pad(values.astype(np.float64), ((0, ph), (0, pw)))
             target[by0:by1, bx0:bx1] = padded.reshape(by1 - by0, b, bx1 - bx0, b).sum(axis=(1, 3))
-
-    @property
-    def score(self) -> np.ndarray:
-        """(bh, bw) float64 block sums of the score layer, unobserved cells at :attr:`prior`."""
-        return self.observed_score + self.prior * (self.area - self.observed)
 
     def _tables(self) -> None:
         self.score_sat = SummedArea(self.score)
@@ -90,6 +96,7 @@ class BlockMaps:
         updates = self.tmap.updates[self._seen :]
         if prior is not None and float(prior) != self.prior:
             self.prior = float(prior)
+            self.score = self.observed_score + self.prior * (self.area - self.observed)
             if not updates:
                 self._tables()
                 return
