@@ -124,3 +124,42 @@ def test_every_decision_uses_the_quantile_of_the_map_at_that_moment(setting, acq
     else:
         assert np.ptp(used) > 0  # it follows the map as images are fused
         assert used.max() < 0.1  # on the scale of this network's BALD, not the fixed prior's
+
+
+def test_the_mission_stage_seeds_the_random_control_per_mission(tmp_path, monkeypatch):
+    """``start_mission`` gets derive_seed(seed, "acquisition", i) before any image is scored, so a mission
+    with acquisition=random repeats exactly and another experiment seed draws other scores."""
+    from ippal.core.seeding import derive_seed
+    from ippal.pipeline import mission, pretrain, tile_dataset
+    from tests.conftest import compose_params
+
+    params = compose_params(["experiment=tiny", "tracking.enabled=false", "acquisition=random"])
+    tile_dataset.run(params, tmp_path)
+    pretrain.run(params, tmp_path)
+    calls: list[tuple[str, int]] = []
+    real_start, real_score = RandomScore.start_mission, RandomScore.score
+
+    def start(self, seed):
+        calls.append(("start", int(seed)))
+        real_start(self, seed)
+
+    def score(self, prediction):
+        calls.append(("score", self.bald_pixels))
+        return real_score(self, prediction)
+
+    monkeypatch.setattr(RandomScore, "start_mission", start)
+    monkeypatch.setattr(RandomScore, "score", score)
+
+    def fly(overrides=()):
+        calls.clear()
+        mission.run(
+            compose_params(["experiment=tiny", "tracking.enabled=false", "acquisition=random", *overrides]), tmp_path, 0
+        )
+        return np.load(tmp_path / "data/missions/mission_00/maps/uncertainty.npy")
+
+    first = fly()
+    # The constructor's start (seed 0), then the mission's, then scores: the first with no BALD seen yet.
+    assert [c for c in calls if c[0] == "start"][-1] == ("start", derive_seed(0, "acquisition", 0))
+    assert calls.index(("start", derive_seed(0, "acquisition", 0))) < calls.index(("score", 0))
+    np.testing.assert_array_equal(fly(), first)
+    assert not np.array_equal(fly(["seed=1"]), first)
