@@ -19,3 +19,5 @@ sweep:
 evaluation:
   inference:
     method: deterministic
+pretrain:
+  seed: ${seed}   # each seed its own pre-trained network, so the intervals cover the pre-training draw too

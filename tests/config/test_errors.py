@@ -191,3 +191,14 @@ def test_compose_refuses_while_dvc_holds_a_hardlink_lock(tmp_path):
     finally:
         lock.unlock()
     write_params(tmp_path / "params.yaml", [], PROJECT_ROOT / "conf")
+
+
+@pytest.mark.parametrize(
+    "override", ["evaluation.inference={method: deterministic}", "evaluation.inference.method=deterministic"]
+)
+def test_override_into_a_null_section_says_how_to_set_it(override):
+    """OmegaConf cannot merge into a null typed section: a clear error with the form that works, not a traceback."""
+    with pytest.raises(ConfigError, match=r"evaluation=\{inference: \{method: deterministic\}\}"):
+        compose([override])
+    cfg = compose(["evaluation={inference: {method: deterministic}}"])  # the form the message gives works
+    assert cfg.evaluation.inference.method == "deterministic"

@@ -13,6 +13,7 @@ import pytest
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.acquisition.controls import RandomScore
 from ippal.acquisition.signal import auroc
 from ippal.core.imageset import ImageSet
 from ippal.core.seeding import derive_seed
@@ -129,7 +130,9 @@ def assert_signal_consistent(
         assert signal["collected"]["auroc"] is None or 0 <= signal["collected"]["auroc"] <= 1
         assert signal["test"]["pixels"] == int((test.labels != ignore).sum()), i
         acquisition = mission.build_acquisition(params)
-        if acquisition.uses_feature_database:
+        if acquisition.uses_feature_database or isinstance(acquisition, RandomScore):
+            # Stateful scores (the mission's feature database; the random control's generator and running
+            # mean after the flight) are not recomputed from scratch here.
             assert 0 <= signal["test"]["auroc"] <= 1
             continue
         checkpoint = load_checkpoint(root / f"data/models/model_{i:02d}/model.pt")

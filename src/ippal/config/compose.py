@@ -51,6 +51,20 @@ def compose(
         OmegaConf.resolve(cfg)
     except (HydraException, OmegaConfBaseException) as exc:
         raise composition_error(exc, overrides, config_dir) from None
+    except (AttributeError, AssertionError) as exc:
+        # OmegaConf cannot merge an override into a typed section that is null (e.g. evaluation.inference);
+        # the enclosing section given whole merges.
+        suspects = [o for o in overrides if "." in o.split("=", 1)[0]]
+        full_key = getattr(exc, "full_key", None)
+        if not suspects:
+            raise
+        raise ConfigError(
+            "overrides",
+            suspects,
+            f"overrides of sections that are set{f' ({full_key!r} is null)' if full_key else ''}: a section that "
+            "is null by default (evaluation.inference) takes its enclosing section whole, e.g. "
+            "'evaluation={inference: {method: deterministic}}', or a value in an experiment preset",
+        ) from None
     if validate:
         validate_experiment(cfg, sweep=config_name == "sweep")
     return cfg
