@@ -21,7 +21,7 @@ Writes ``report.md``, ``report.png`` and ``report.json`` into the study folder, 
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
     python -m ippal.report.study docs/studies/study_planners        # the report from the records only
-    python -m ippal.report.study --all docs/studies                 # every study report in docs
+    python -m ippal.report.study --all docs/studies                 # every study report, then docs/findings.md
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def summarise(records: Sequence[JobRecord], reference: str = "coverage", control
         "common_range": list(span) if span else None,
         "reference": reference,
         "control": control,
-        "seconds": _seconds(records),
+        "seconds": job_seconds(records),
         "groups": dict(sorted(groups.items())),
     }
 
@@ -236,7 +236,8 @@ def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str) -> di
     }
 
 
-def _seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
+def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
+    """Job time of ``records``: seconds in all and the median per timed job; shared stages counted once."""
     timed = [r.seconds for r in records if r.seconds is not None]
     shared: dict[str, float] = {}
     for r in records:
@@ -272,7 +273,8 @@ def _reach_text(reach: dict[str, Any] | None) -> str:
     return f"{reach['mean_images']:.0f} ({reach['reached']}/{reach['of']} seeds, ≥ {reach['target_miou']:.3f})"
 
 
-def _duration(seconds: float) -> str:
+def duration_text(seconds: float) -> str:
+    """``12.5 min`` below an hour, ``1.7 h`` from one hour."""
     return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
 
 
@@ -290,13 +292,13 @@ def markdown(summary: dict[str, Any], title: str) -> str:
     ]
     if sec["jobs_total"] is not None:
         shared = (
-            f"; shared stages (data set, pre-training) {_duration(sec['shared_total'])} more, counted once"
+            f"; shared stages (data set, pre-training) {duration_text(sec['shared_total'])} more, counted once"
             if sec["shared_total"]
             else ""
         )
         lines += [
-            f"Time: {_duration(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
-            f"{_duration(sec['job_median'])} per job{shared}).",
+            f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
+            f"{duration_text(sec['job_median'])} per job{shared}).",
             "",
         ]
     else:
@@ -427,6 +429,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("study_dir", nargs="?", help="a study folder with jobs/*.json; its report is rebuilt")
     parser.add_argument("--collect", nargs=2, metavar=("SWEEP_DIR", "DEST"), help="copy the finished jobs' records")
     parser.add_argument("--all", metavar="ROOT", help="rebuild the report of every study folder under ROOT")
+    parser.add_argument(
+        "--findings", default=None, help="with --all: the claims page (default findings.md beside ROOT; + .json)"
+    )
     parser.add_argument("--title", default=None)
     parser.add_argument("--reference", default="coverage", help="planner of the paired differences (default coverage)")
     parser.add_argument("--control", default="random", help="acquisition control of the same planner (default random)")
@@ -443,13 +448,17 @@ def main(argv: Sequence[str] | None = None) -> None:
         elif args.all:
             folders = study_dirs(Path(args.all))
             if not folders:
-                raise DataError(args.all, "no study folder (one with jobs/*.json) here")
+                logger.warning("%s: no study folder (one with jobs/*.json): only the findings page", args.all)
         else:
             folders = [Path(args.study_dir)]
         for folder in folders:
             summary = build(folder, args.title if len(folders) == 1 else None, args.reference, args.control)
             if args.tracking_uri:
                 log_report(args.tracking_uri, args.experiment or folder.name, folder, summary, create=True)
+        if args.all:
+            from ippal.report.findings import write_findings  # it imports this module
+
+            write_findings(Path(args.all), Path(args.findings) if args.findings else None)
     except IppalError as exc:
         logger.error("%s", exc)
         sys.exit(2)

@@ -1,0 +1,474 @@
+"""The paper's claims, per world, judged from the committed job records of the studies (issue 12).
+
+Each claim is a set of *comparisons*: a treatment group against a reference group of one source study
+(``docs/studies/<study>/jobs/*.json`` and ``docs/studies/<study>_<world>/``), paired seed by seed
+(same seed, same world, the same value of every other identifying factor;
+:data:`ippal.report.records.FACTORS`). Per comparison, over its pairs:
+
+* **Δ AUC mIoU** (the primary metric): the mean mIoU level over the labelled-image range common to
+  every job of the comparison (:func:`ippal.report.study.common_range`,
+  :func:`ippal.report.curves.mean_level`), treatment minus reference, mean and 95 % t-interval
+  (``ddof=1``; :func:`ippal.report.stats.paired_difference`), with n pairs;
+* **Δ final mIoU**, the same for the last evaluation;
+* for C1, the **images to reach** the reference's final mIoU of the same seed: the first measured
+  point after the 0-image point at or above it (:func:`ippal.report.curves.images_to_reach`).
+
+Verdict of a claim (:func:`verdict`): *supported* when the interval of Δ AUC lies above 0 for every
+comparison, *not supported* when it lies below 0 for one of them (the claim's direction contradicted),
+*inconclusive* otherwise (an interval across 0, fewer than 2 pairs, a required comparison without
+records), *not measured* when no comparison has a pair. The mechanism lines compare each planner's
+bald_mc with the ``random`` and ``uniform`` acquisition controls of the same study and say in words
+whether the uncertainty score adds anything to where the planner flies.
+
+    python -m ippal.report.findings docs/studies                 # docs/findings.md and docs/findings.json
+    python -m ippal.report.study --all docs/studies              # every study report, then the same page
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ippal.core.atomic import atomic_write_text
+from ippal.core.errors import IppalError
+from ippal.core.jsonio import write_json
+from ippal.core.logs import configure_logging
+from ippal.report.curves import images_to_reach, mean_level
+from ippal.report.records import FACTORS, JobRecord, load_records
+from ippal.report.stats import paired_difference
+from ippal.report.study import common_range, duration_text, job_seconds
+
+logger = logging.getLogger("ippal.report.findings")  # not __name__: run as __main__, it would not be under "ippal"
+
+WORLDS = ("synthetic", "dubai")
+"""The worlds the page always has a section for (the default ``dataset=synthetic`` and ``dataset=dubai``);
+any other ``dataset`` found in the records gets one too."""
+
+SWEEPS: dict[str, tuple[str, ...]] = {
+    "study_planners": ("study_planners_core", "study_planners"),
+    "study_acquisition": ("study_acquisition",),
+    "study_mapping": ("study_mapping",),
+}
+"""Source study -> the experiment presets (``conf/experiment/<preset>.yaml``) whose sweep produces its records."""
+
+CONTROLS = ("random", "uniform")
+"""The acquisition controls: a score without uncertainty (seeded noise; a constant)."""
+
+FLIES = (
+    "{planner}'s win over {reference} comes from where {planner} flies (spread, T and the prior), "
+    "not from the uncertainty"
+)
+"""What a planner's win means when its bald_mc does not beat a control (C1, C3)."""
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Treatment minus reference: the config values (record keys) that select each group."""
+
+    label: str
+    treatment: Mapping[str, Any]
+    reference: Mapping[str, Any]
+    required: bool = True
+    """A comparison that is not required (frontier in C1) is left out of the verdict where it has no records."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    key: str
+    text: str
+    study: str
+    reference_text: str
+    """What the treatment beats in the claim, in words (``coverage``)."""
+    planners: tuple[str, ...]
+    """The planners whose bald_mc is compared with the controls (the mechanism); empty: none in the study."""
+    unbeaten: str = FLIES
+    """What the claim's wins mean where bald_mc does not beat a control (``{planner}``, ``{reference}``)."""
+
+    def comparisons(self, records: Sequence[JobRecord]) -> list[Comparison]:
+        return COMPARISONS[self.key](records)
+
+
+def _c1(records: Sequence[JobRecord]) -> list[Comparison]:
+    coverage = {"planner": "coverage", "acquisition": "bald_mc"}
+    return [
+        Comparison(f"{p} vs coverage", {"planner": p, "acquisition": "bald_mc"}, coverage, required=p != "frontier")
+        for p in ("cmaes", "mcts", "frontier")
+    ]
+
+
+def _c2(records: Sequence[JobRecord]) -> list[Comparison]:
+    rates = sorted({float(r.config["mapping.sensor_rate_hz"]) for r in records})
+    out = []
+    for planner in ("frontier", "cmaes", "mcts"):
+        for rate in rates or [None]:
+            where = {"planner": planner} if rate is None else {"planner": planner, "mapping.sensor_rate_hz": rate}
+            name = f"{planner}, informed prior on vs off" + ("" if rate is None else f", sensor {rate:g} Hz")
+            out.append(
+                Comparison(name, {**where, "mapping.informed_prior": True}, {**where, "mapping.informed_prior": False})
+            )
+    return out
+
+
+def _c3(records: Sequence[JobRecord]) -> list[Comparison]:
+    local = {"planner": "local", "acquisition": "bald_mc"}
+    return [Comparison(f"{p} vs local", {"planner": p, "acquisition": "bald_mc"}, local) for p in ("cmaes", "mcts")]
+
+
+def _c4(records: Sequence[JobRecord]) -> list[Comparison]:
+    return [
+        Comparison(f"{p}: {a} vs {b}", {"planner": p, "acquisition": a}, {"planner": p, "acquisition": b})
+        for p in ("cmaes", "mcts")
+        for a in ("bald_mc", "bald_ensemble")
+        for b in ("entropy", "novelty")
+    ]
+
+
+COMPARISONS = {"C1": _c1, "C2": _c2, "C3": _c3, "C4": _c4}
+
+CLAIMS = (
+    Claim(
+        "C1",
+        "Active (map-based) planners need fewer labelled images than coverage",
+        "study_planners",
+        "coverage",
+        ("cmaes", "mcts", "frontier"),
+    ),
+    Claim("C2", "The informed prior helps the map-based planners", "study_mapping", "the uninformed prior", ()),
+    Claim("C3", "Map-based planners beat the local planner", "study_planners", "local", ("cmaes", "mcts", "local")),
+    Claim(
+        "C4",
+        "Bayesian objectives beat entropy and novelty",
+        "study_acquisition",
+        "entropy and novelty",
+        ("cmaes", "mcts"),
+        "{planner}'s win over {reference} says that they do worse than a score without uncertainty, not that the "
+        "Bayesian score helps",
+    ),
+)
+
+
+# --------------------------------------------------------------------------- statistics
+def _matches(record: JobRecord, where: Mapping[str, Any]) -> bool:
+    return all(record.config.get(k) == v for k, v in where.items())
+
+
+def _comparable(value: Any) -> str:
+    """A factor's value as a key: numbers as floats (a sensor rate of ``1`` and ``1.0`` are one value)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return repr(float(value))
+    return repr(value)
+
+
+def pairs_of(records: Sequence[JobRecord], comparison: Comparison) -> list[tuple[JobRecord, JobRecord]]:
+    """(treatment, reference) jobs of the same seed and the same value of every factor the comparison does not
+    select on, sorted by seed."""
+    fixed = set(comparison.treatment) | set(comparison.reference)
+
+    def key(record: JobRecord) -> tuple:
+        values = dict(zip(FACTORS, record.factors(), strict=True))
+        return (record.seed, *(_comparable(values[k]) for k in FACTORS if k not in fixed))
+
+    reference = {key(r): r for r in records if _matches(r, comparison.reference)}
+    pairs = [(r, reference[key(r)]) for r in records if _matches(r, comparison.treatment) and key(r) in reference]
+    return sorted(pairs, key=lambda p: (p[0].seed, p[0].name))
+
+
+def compare(records: Sequence[JobRecord], comparison: Comparison, reach: bool = False) -> dict[str, Any]:
+    """The paired differences of ``comparison`` (see the module docstring); with ``reach``, also the images the
+    treatment needs to reach the reference's final mIoU of the same seed."""
+    pairs = pairs_of(records, comparison)
+    span = common_range([job for pair in pairs for job in pair]) if pairs else None
+    auc: tuple[dict[int, float], dict[int, float]] = ({}, {})
+    final: tuple[dict[int, float], dict[int, float]] = ({}, {})
+    for i, pair in enumerate(pairs):
+        for side, job in enumerate(pair):
+            x, y = job.curve("miou")
+            if span is not None:
+                auc[side][i] = mean_level(x, y, *span)
+            final[side][i] = y[-1]
+    out: dict[str, Any] = {
+        "label": comparison.label,
+        "treatment": dict(comparison.treatment),
+        "reference": dict(comparison.reference),
+        "required": comparison.required,
+        "seeds": [t.seed for t, _ in pairs],
+        "jobs": [[t.name, r.name] for t, r in pairs],
+        "common_range": list(span) if span else None,
+        "auc_miou": paired_difference(*auc).to_dict(),
+        "final_miou": paired_difference(*final).to_dict(),
+    }
+    out["result"] = side_of(out["auc_miou"])
+    if reach:
+        per_seed = {t.seed: images_to_reach(*t.curve("miou"), r.curve("miou")[1][-1]) for t, r in pairs}
+        hits = [v for v in per_seed.values() if v is not None]
+        ref_images = [float(r.rows[-1]["labelled_images"]) for _, r in pairs]
+        out["to_reach"] = {
+            "per_seed": per_seed,
+            "reached": len(hits),
+            "of": len(per_seed),
+            "mean_images": sum(hits) / len(hits) if hits else None,
+            "reference_final_images": sum(ref_images) / len(ref_images) if ref_images else None,
+        }
+    return out
+
+
+def side_of(difference: Mapping[str, Any]) -> str:
+    """``above`` / ``below`` (the 95 % interval lies above / below 0), ``overlaps``, ``too few`` (one pair) or
+    ``not measured`` (no pair)."""
+    n, (lo, hi) = difference["n"], difference["ci95"]
+    if n == 0:
+        return "not measured"
+    if n < 2 or not (math.isfinite(lo) and math.isfinite(hi)):
+        return "too few"
+    return "above" if lo > 0 else "below" if hi < 0 else "overlaps"
+
+
+def verdict(results: Sequence[Mapping[str, Any]]) -> str:
+    """The claim's verdict from its comparisons' results (see the module docstring)."""
+    counted = [r for r in results if r["required"] or r["result"] != "not measured"]
+    if all(r["result"] == "not measured" for r in counted):
+        return "not measured"
+    if any(r["result"] == "below" for r in counted):
+        return "not supported"
+    return "supported" if all(r["result"] == "above" for r in counted) else "inconclusive"
+
+
+def mechanism(records: Sequence[JobRecord], claim: Claim, results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per planner of ``claim``: bald_mc against each control of the same planner, and the words they give."""
+    out = []
+    for planner in claim.planners:
+        versus = {
+            c: compare(
+                records,
+                Comparison(
+                    f"{planner}: bald_mc vs {c}",
+                    {"planner": planner, "acquisition": "bald_mc"},
+                    {"planner": planner, "acquisition": c},
+                ),
+            )
+            for c in CONTROLS
+        }
+        wins = [r["label"] for r in results if r["treatment"].get("planner") == planner and r["result"] == "above"]
+        out.append(
+            {"planner": planner, "versus": versus, "wins": wins, "text": _mechanism_words(planner, claim, versus, wins)}
+        )
+    return out
+
+
+def _mechanism_words(planner: str, claim: Claim, versus: Mapping[str, Mapping[str, Any]], wins: Sequence[str]) -> str:
+    """One sentence from the numbers: does ``planner``'s bald_mc beat the controls, and what that says of its wins."""
+    measured = {c: v for c, v in versus.items() if v["result"] != "not measured"}
+    if not measured:
+        return f"{planner}: no {' / '.join(CONTROLS)} jobs of this planner in {claim.study}: not measured."
+    numbers = "; ".join(f"bald_mc − {c}: {_diff(v['auc_miou'])}" for c, v in measured.items())
+    missing = [c for c in CONTROLS if c not in measured]
+    tail = f" ({', '.join(missing)} not measured)" if missing else ""
+    lost = [c for c, v in measured.items() if v["result"] == "below"]
+    unbeaten = [c for c, v in measured.items() if v["result"] == "overlaps"]
+    few = [c for c, v in measured.items() if v["result"] == "too few"]
+    if lost:
+        words = f"the {' and '.join(lost)} control does better than bald_mc: the uncertainty score hurts {planner} here"
+    elif unbeaten and wins:
+        words = f"bald_mc does not beat {' or '.join(unbeaten)}: " + claim.unbeaten.format(
+            planner=planner, reference=claim.reference_text
+        )
+    elif unbeaten:
+        words = f"bald_mc does not beat {' or '.join(unbeaten)}: no effect of the uncertainty score itself is shown"
+    elif few:
+        words = f"one pair against {' and '.join(few)}: too few to tell what the uncertainty score adds"
+    else:
+        words = f"bald_mc beats {' and '.join(measured)}: the uncertainty score adds to where {planner} flies"
+    return f"{planner} (Δ AUC mIoU, {numbers}): {words}{tail}."
+
+
+# --------------------------------------------------------------------------- the records
+def study_folders(root: Path, study: str) -> list[Path]:
+    """``root/<study>`` and ``root/<study>_<world>`` holding ``jobs/*.json``."""
+    return sorted(
+        p.parent
+        for p in Path(root).glob(f"{study}*/jobs")
+        if p.is_dir() and (p.parent.name == study or p.parent.name.startswith(study + "_")) and any(p.glob("*.json"))
+    )
+
+
+def sweep_commands(study: str, world: str) -> list[str]:
+    """The commands that produce ``study``'s records in ``world``."""
+    name = study if world == "synthetic" else f"{study}_{world}"
+    extra = "" if world == "synthetic" else f" dataset={world} sweep.name={name}"
+    return [f"python -m ippal.sweep -m experiment={preset}{extra}" for preset in SWEEPS[study]] + [
+        f"python -m ippal.report.study --collect sweeps/{name} docs/studies/{name}",
+        "python -m ippal.report.study --all docs/studies  # every study report and this page",
+    ]
+
+
+def findings(root: Path) -> dict[str, Any]:
+    """Every claim in every world from the records under ``root`` (the content of ``findings.json``)."""
+    sources: dict[str, list[JobRecord]] = {}
+    folders = []
+    for study in SWEEPS:
+        sources[study] = []
+        for folder in study_folders(root, study):
+            records = load_records(folder)
+            sources[study] += records
+            folders.append({"study": folder.name, "jobs": len(records), "seconds": job_seconds(records)})
+    found = sorted({str(r.config["dataset"]) for rs in sources.values() for r in rs} - set(WORLDS))
+    worlds: dict[str, Any] = {}
+    for world in (*WORLDS, *found):
+        claims = {}
+        for claim in CLAIMS:
+            records = [r for r in sources[claim.study] if r.config["dataset"] == world]
+            results = [compare(records, c, reach=claim.key == "C1") for c in claim.comparisons(records)]
+            claims[claim.key] = {
+                "claim": claim.text,
+                "study": claim.study,
+                "jobs": len(records),
+                "verdict": verdict(results),
+                "comparisons": results,
+                "mechanism": mechanism(records, claim, results),
+                "commands": sweep_commands(claim.study, world),
+            }
+        worlds[world] = claims
+    return {"studies": folders, "worlds": worlds}
+
+
+# --------------------------------------------------------------------------- rendering
+def _diff(d: Mapping[str, Any]) -> str:
+    if d["n"] == 0:
+        return "no pairs"
+    if d["n"] < 2 or not math.isfinite(d["half"]):
+        return f"{d['mean']:+.3f} (n=1, no interval)"
+    lo, hi = d["ci95"]
+    return f"{d['mean']:+.3f} [{lo:+.3f}, {hi:+.3f}] (n={d['n']})"
+
+
+def _reach(r: Mapping[str, Any]) -> str:
+    reach = r["to_reach"]
+    if not reach["of"]:
+        return "—"
+    mean = "not reached" if reach["mean_images"] is None else f"{reach['mean_images']:.0f}"
+    return f"{mean} ({reach['reached']}/{reach['of']} seeds; coverage ends at {reach['reference_final_images']:.0f})"
+
+
+RULE = (
+    "Verdict rule: a claim is **supported** if the 95 % Student-t interval (sample std, ddof = 1) of the mean "
+    "paired per-seed difference of its primary metric, Δ AUC mIoU, lies above 0 for every comparison of the claim; "
+    "**not supported** if it lies below 0 (the opposite direction) for at least one comparison; **inconclusive** "
+    "otherwise, including a comparison with fewer than 2 pairs or a required comparison without records; **not "
+    "measured** when the source study has no records of the compared groups in this world. Comparisons marked "
+    "(optional) count only where they have records. Pairs: the same seed, the same world and the same value of "
+    "every other identifying factor. AUC: the mean mIoU level over the labelled-image range every job of the "
+    "comparison measured (trapezoids on measured points, never extrapolated). Images to reach: the first measured "
+    "point after the pre-trained (0-image) one at or above coverage's final mIoU of the same seed, never "
+    "interpolated (mean over the seeds that reach it)."
+)
+
+
+def markdown(data: Mapping[str, Any]) -> str:
+    """``findings.md``: the studies used, the rule, then per world and claim the verdict, the comparisons and the
+    mechanism."""
+    lines = [
+        "# Findings: the paper's claims per world",
+        "",
+        "Generated by `python -m ippal.report.findings docs/studies` (also run by "
+        "`python -m ippal.report.study --all docs/studies`) from the committed job records "
+        "`docs/studies/<study>/jobs/*.json` alone; do not edit by hand. Numbers: [findings.json](findings.json).",
+        "",
+    ]
+    if data["studies"]:
+        lines += ["Records used:", "", "| study | jobs | job time (all; median per job) |", "|---|---|---|"]
+        for s in data["studies"]:
+            sec = s["seconds"]
+            time = (
+                f"{duration_text(sec['jobs_total'])}; {duration_text(sec['job_median'])} ({sec['jobs_timed']} timed)"
+                if sec["jobs_total"] is not None
+                else "not recorded"
+            )
+            lines.append(f"| [{s['study']}](studies/{s['study']}/report.md) | {s['jobs']} | {time} |")
+        total = sum(s["jobs"] for s in data["studies"])
+        lines += ["", f"{total} jobs in all."]
+    else:
+        lines.append("Records used: none yet (no `docs/studies/<study>/jobs/*.json`): every claim is not measured.")
+    lines += [
+        "",
+        "Sources: C1 and C3 from study_planners, C2 from study_mapping, C4 from study_acquisition "
+        "(`<study>_<world>` folders for another world, e.g. study_planners_dubai); study_robustness is not used here.",
+        "",
+        RULE,
+        "",
+    ]
+    for world, claims in data["worlds"].items():
+        lines += [f"## World: {world}", ""]
+        lines += ["| claim | verdict | source study | jobs |", "|---|---|---|---|"]
+        lines += [f"| {k}: {c['claim']} | **{c['verdict']}** | {c['study']} | {c['jobs']} |" for k, c in claims.items()]
+        lines.append("")
+        for key, c in claims.items():
+            lines += [f"### {key} ({world}): {c['claim']} — {c['verdict']}", ""]
+            if c["verdict"] == "not measured":
+                lines += [
+                    f"No records of the compared groups in {c['study']} for {world}. They come from:",
+                    "",
+                    "```bash",
+                ]
+                lines += [*c["commands"], "```", ""]
+                continue
+            reach = key == "C1"
+            head = "| comparison | n pairs | Δ AUC mIoU [95 % CI] | Δ final mIoU [95 % CI] | AUC range (images) |"
+            lines += [head + (" images to reach coverage's final mIoU |" if reach else "") + " interval vs 0 |"]
+            lines.append("|---" * (7 if reach else 6) + "|")
+            for r in c["comparisons"]:
+                span = r["common_range"]
+                cells = [
+                    r["label"] + ("" if r["required"] else " (optional)"),
+                    str(r["auc_miou"]["n"]),
+                    _diff(r["auc_miou"]),
+                    _diff(r["final_miou"]),
+                    f"{span[0]:.0f}–{span[1]:.0f}" if span else "—",
+                ]
+                cells += [_reach(r)] if reach else []
+                lines.append("| " + " | ".join([*cells, r["result"]]) + " |")
+            lines.append("")
+            if c["mechanism"]:
+                lines += ["Mechanism (the same planner's bald_mc against the `random` and `uniform` controls):", ""]
+                lines += [f"- {m['text']}" for m in c["mechanism"]]
+            else:
+                lines.append(f"Mechanism: {c['study']} has no `random` / `uniform` control jobs.")
+            lines.append("")
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def write_findings(root: Path, out: Path | None = None) -> dict[str, Any]:
+    """Write ``out`` (default ``<root>/../findings.md``) and ``findings.json`` beside it from the records under
+    ``root``; the data."""
+    root = Path(root)
+    out = Path(out) if out is not None else root.parent / "findings.md"
+    data = findings(root)
+    atomic_write_text(out, markdown(data))
+    write_json(out.with_suffix(".json"), data)
+    logger.info("findings: %s", out)
+    return data
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    configure_logging()
+    parser = argparse.ArgumentParser(description="The paper's claims per world from the studies' committed records.")
+    parser.add_argument("root", help="the studies folder (docs/studies)")
+    parser.add_argument("--out", default=None, help="the page (default: findings.md beside ROOT; findings.json too)")
+    args = parser.parse_args(argv)
+    out = Path(args.out) if args.out else None
+    try:
+        data = write_findings(Path(args.root), out)
+    except IppalError as exc:
+        logger.error("%s", exc)
+        sys.exit(2)
+    for world, claims in data["worlds"].items():
+        logger.info("%s: %s", world, ", ".join(f"{k} {c['verdict']}" for k, c in claims.items()))
+
+
+if __name__ == "__main__":
+    main()
