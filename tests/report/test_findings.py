@@ -262,7 +262,25 @@ def test_the_committed_page_is_what_the_committed_records_give(tmp_path):
         assert (tmp_path / name).read_text() == (docs / name).read_text(), f"rebuild docs/{name}"
 
 
-def test_a_bad_record_is_named(tmp_path):
+def test_verdict_rule():
+    def result(side: str, required: bool = True) -> dict:
+        return {"result": side, "required": required}
+
+    assert findings.verdict([result("above"), result("above"), result("not measured", required=False)]) == "supported"
+    assert findings.verdict([result("above"), result("too few")]) == "inconclusive"
+    assert findings.verdict([result("above"), result("not measured")]) == "inconclusive"  # a required one missing
+    assert findings.verdict([result("overlaps"), result("below"), result("not measured")]) == "not supported"
+    assert findings.verdict([result("not measured"), result("not measured", required=False)]) == "not measured"
+    assert findings.verdict([result("not measured", required=False), result("above", required=False)]) == "supported"
+    assert findings.side_of({"n": 3, "ci95": [0.001, 0.2]}) == "above"
+    assert findings.side_of({"n": 3, "ci95": [-0.2, 0.0]}) == "overlaps"  # touching 0 is not below it
+    assert findings.side_of({"n": 1, "ci95": [math.nan, math.nan]}) == "too few"
+
+
+def test_a_bad_record_or_folder_is_named(tmp_path):
+    with pytest.raises(DataError, match="no such studies folder"):
+        findings.write_findings(tmp_path / "typo")
+
     (tmp_path / "study_mapping" / "jobs").mkdir(parents=True)
     (tmp_path / "study_mapping" / "jobs" / "x.json").write_text(json.dumps({"config": {}, "iterations": []}))
     with pytest.raises(DataError, match=r"x\.json: 'config' must hold"):

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from ippal.core.atomic import atomic_write_text
-from ippal.core.errors import IppalError
+from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import write_json
 from ippal.core.logs import configure_logging
 from ippal.report.curves import images_to_reach, mean_level
@@ -446,6 +446,8 @@ def write_findings(root: Path, out: Path | None = None) -> dict[str, Any]:
     """Write ``out`` (default ``<root>/../findings.md``) and ``findings.json`` beside it from the records under
     ``root``; the data."""
     root = Path(root)
+    if not root.is_dir():
+        raise DataError(root, "no such studies folder (expected docs/studies, with <study>/jobs/*.json once collected)")
     out = Path(out) if out is not None else root.parent / "findings.md"
     data = findings(root)
     atomic_write_text(out, markdown(data))
