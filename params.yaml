@@ -139,8 +139,8 @@ train:
   precision: 32-true
   channels_last: false
   val_batch_size: 64
-  selection: best_val
-  ema_decay: null
+  selection: last
+  ema_decay: 0.98
 tracking:
   enabled: true
   uri: null

@@ -54,7 +54,11 @@ class UavConfig:
 
 
 def _pretrain_train() -> TrainConfig:
-    return TrainConfig(batch_size=16, max_steps=1000, val_every_steps=100, patience=4, lr=0.005)
+    # Pre-training keeps the best validation check (its network is shared by every job of a study and
+    # was not part of the re-training spread measurement, docs/learning.md).
+    return TrainConfig(
+        batch_size=16, max_steps=1000, val_every_steps=100, patience=4, lr=0.005, selection="best_val", ema_decay=None
+    )
 
 
 @dataclass(frozen=True)

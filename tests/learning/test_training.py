@@ -16,7 +16,9 @@ from ippal.uav.sampling import sample_poses
 from ippal.world.synthetic.generator import generate_world
 
 SPEC = NetworkSpec.from_config({"_target_": "ippal.learning.unet.UNet", "base": 8, "dropout": 0.5})
-FAST = TrainConfig(batch_size=16, max_steps=400, val_every_steps=100, patience=3, lr=5e-3)
+FAST = TrainConfig(
+    batch_size=16, max_steps=400, val_every_steps=100, patience=3, lr=5e-3, selection="best_val", ema_decay=None
+)
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +140,9 @@ def test_selection_keeps_the_first_best_check_and_its_weights(data, tmp_path, mo
     monkeypatch.setattr(training.SegmentationModule, "on_validation_epoch_end", recording_end)
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the best-weights folder goes here, then away
     train, val = _tiny(data)
-    cfg = TrainConfig(batch_size=8, max_steps=40, val_every_steps=2, patience=2, lr=5e-3)
+    cfg = TrainConfig(
+        batch_size=8, max_steps=40, val_every_steps=2, patience=2, lr=5e-3, selection="best_val", ema_decay=None
+    )
     ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
     result = fit(ck, train, val, cfg, 255, seed=1, dropout=0.5)
     assert [h["step"] for h in result.history] == [2, 4, 6, 8] and result.steps == 8
@@ -232,7 +236,13 @@ def test_channels_last_bf16_training_learns_and_saves_the_standard_layout(data):
     back a network in the standard memory layout (checkpoints load anywhere)."""
     train, val = _tiny(data, n_train=48, n_val=16)
     cfg = TrainConfig(
-        batch_size=8, max_steps=30, val_every_steps=15, lr=5e-3, precision="bf16-mixed", channels_last=True
+        batch_size=8,
+        max_steps=30,
+        val_every_steps=15,
+        lr=5e-3,
+        precision="bf16-mixed",
+        channels_last=True,
+        ema_decay=None,  # 30 steps: an average would still hold 0.98^30 = 55 % of the initial weights
     )
     ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=0)
     before = evaluate_checkpoint(ck, val, InferenceConfig("deterministic"), 255)["miou"]

@@ -78,15 +78,19 @@ class TrainConfig:
     """Train in channels-last memory layout (NHWC; oneDNN convolves it faster on CPU). Checkpoints are
     saved in the standard layout either way; results differ in the last bits of float32."""
     val_batch_size: int = 64
-    selection: Literal["best_val", "last"] = "best_val"
-    """Which weights a fit keeps: ``best_val``, those of the validation check with the best mIoU (training
-    stops early after ``patience`` checks without a better one); ``last``, the weights at ``max_steps``
-    (no early stopping; the cosine schedule has annealed the learning rate by then). Picking the best of a
-    few noisy validation checks adds the check's noise to the model (docs/learning.md, retraining spread)."""
-    ema_decay: float | None = None
-    """None: no weight averaging; a number in (0, 1): validate and keep an exponential moving average of
-    the weights (decay per optimiser step; 0.98 averages over about the last 50 steps) instead of the raw
-    weights (Lightning's EMAWeightAveraging)."""
+    selection: Literal["best_val", "last"] = "last"
+    """Which weights a fit keeps: ``last`` (re-training's default), the weights at ``max_steps`` (no early
+    stopping; the cosine schedule has annealed the learning rate by then); ``best_val`` (pre-training's),
+    those of the validation check with the best mIoU, training stopping early after ``patience`` checks
+    without a better one. Picking the best of a few noisy checks adds the checks' noise to the model: over
+    5 seeds x 5 labelled sets the test mIoU of re-training one set spread with sd 0.018 (best_val) and
+    0.014 (last) (docs/learning.md, "Re-training spread")."""
+    ema_decay: float | None = 0.98
+    """A number in (0, 1) (re-training's default 0.98, about the last 50 steps): validate and keep an
+    exponential moving average of the weights (decay per optimiser step) instead of the raw weights
+    (Lightning's EMAWeightAveraging); None (pre-training's): the raw weights. With ``last`` it lowered the
+    re-training spread further (docs/learning.md). The average starts at the initial weights, which keep a
+    share decay^max_steps (0.98^300 = 0.2 %): a run of far fewer than 1 / (1 - decay) steps needs a lower decay."""
 
     def __post_init__(self) -> None:
         check(self.batch_size >= 1, self, "batch_size", "a positive batch size")
