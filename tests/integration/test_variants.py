@@ -88,3 +88,31 @@ def test_human_labelling_through_the_chain(tmp_path):
     label.run(params, tmp_path, 0)
     labelled = ImageSet.load(tmp_path / "data/labelled/labelled_00", require_labels=True)
     assert (labelled.labels == truth).all() and labelled.records[0]["labelled_by"] == "human"
+
+
+def test_a_fixed_evaluator_predicts_every_job_the_same_way(tmp_path):
+    """With ``evaluation.inference`` set (the study presets), the test set is predicted by that predictor,
+    whatever the acquisition's inference: the curve equals a deterministic recomputation, and evaluating
+    again under another experiment inference (an acquisition grid's other cells) gives the same rows."""
+    from omegaconf import OmegaConf
+
+    from ippal.learning.inference import InferenceConfig
+    from ippal.pipeline import evaluate
+    from ippal.pipeline.common import evaluate_checkpoint
+
+    params = compose_params(
+        ["experiment=tiny", "tracking.enabled=false", "evaluation={inference: {method: deterministic}}"]
+    )
+    assert params.inference.method == "mc_dropout"  # the acquisition (BALD) needs MC dropout in missions
+    run_chain(params, tmp_path, log=lambda _: None)
+    rows = json.loads((tmp_path / "metrics/evaluation.json").read_text())["iterations"]
+    test = ImageSet.load(tmp_path / "data/sets/test", require_labels=True)
+    for row in rows:
+        checkpoint = load_checkpoint(tmp_path / f"data/models/model_{row['iteration']:02d}/model.pt")
+        expected = evaluate_checkpoint(checkpoint, test, InferenceConfig(method="deterministic"), 255)
+        assert row["miou"] == pytest.approx(expected["miou"], abs=1e-9)  # JSON keeps 10 digits
+    other = OmegaConf.merge(params, {"inference": {"method": "mc_dropout", "samples": 2}})
+    evaluate.run(other, tmp_path)
+    again = json.loads((tmp_path / "metrics/evaluation.json").read_text())["iterations"]
+    assert [r["miou"] for r in again] == [r["miou"] for r in rows]
+    assert [r["ece"] for r in again] == [r["ece"] for r in rows]
