@@ -11,7 +11,7 @@ Without ``--variant`` the script prints, from the committed files only, per vari
 mean test mIoU with its 95 % t-interval and the standard deviation over seeds, and the superset losses:
 for consecutive iterations i -> i + 1 (a superset of labelled images), over all seed pairs (the
 pipeline draws an independent seed per iteration), the share of pairs where i + 1 scores more than
-0.02 below i, and the mean loss.
+0.02 below i, the mean loss, and the mean test mIoU paired (same set, same seed) with ``baseline``.
 
 Usage:
     python benchmarks/retrain_spread.py --variant baseline --run . --iterations 5 6 7 8 9 --seeds 0 1 2 3 4
@@ -172,8 +172,12 @@ def report(evaluator: str) -> None:
                 f"| {statistics.fmean(r['seconds'] for r in runs.values()):.0f} |"
             )
     print(f"\nSuperset losses: re-training on iteration i + 1's superset scoring > {DROP} below iteration i\n")
-    print("| variant | pairs losing > 0.02 | share | mean loss (i - (i+1)) | pooled sd over seeds |")
-    print("|---|---|---|---|---|")
+    reference = next(iter(data)) if "baseline" not in data else "baseline"
+    print(
+        "| variant | pairs losing > 0.02 | share | mean loss (i - (i+1)) | pooled sd over seeds "
+        f"| mean mIoU paired vs {reference} (same set and seed) +- 95 % CI |"
+    )
+    print("|---|---|---|---|---|---|")
     for variant, by_iteration in data.items():
         bad, pairs, mean_loss = superset_losses(by_iteration, evaluator)
         sds = [
@@ -183,7 +187,18 @@ def report(evaluator: str) -> None:
         ]
         pooled = math.sqrt(statistics.fmean(s * s for s in sds)) if sds else math.nan
         share = bad / pairs if pairs else math.nan
-        print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} |")
+        paired = "-"
+        if variant != reference:
+            diffs = [
+                r[evaluator]["miou"] - data[reference][i][seed][evaluator]["miou"]
+                for i, runs in by_iteration.items()
+                for seed, r in runs.items()
+                if seed in data[reference].get(i, {})
+            ]
+            if diffs:
+                mean, half = interval(diffs)
+                paired = f"{mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
+        print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} | {paired} |")
     print("\nPer-class IoU sd over seeds (mean over iterations)\n")
     classes = sorted(next(iter(next(iter(next(iter(data.values())).values())).values()))[evaluator]["per_class_iou"])
     print("| variant | " + " | ".join(classes) + " |")
