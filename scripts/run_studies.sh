@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Run issue 12's studies in the planned order, each resumable (a finished job is never run again:
+# sweep.resume), collecting each study's finished jobs into docs/studies/<study>/jobs/ after it and
+# rebuilding every report and docs/findings.md at the end. Stop it any time; run it again to continue.
+#
+#   bash scripts/run_studies.sh              # the synthetic world: all studies (~230 jobs)
+#   bash scripts/run_studies.sh dubai        # dataset=dubai: the planner study's part 1 and the
+#                                            # acquisition grid, seeds 0-2 (what issue 12 asks there)
+#
+# Order: the jobs that decide C1 and C4 and the mechanism first (planners with controls, part 1; the
+# acquisition grid), then the rest of the planner study, the mapping ablation, the robustness axes.
+# Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+world="${1:-synthetic}"
+if [[ "$world" == synthetic ]]; then
+    order=(study_planners_core:study_planners study_acquisition:study_acquisition
+           study_planners:study_planners study_mapping:study_mapping study_robustness:study_robustness)
+    extra=()
+else
+    order=(study_planners_core:study_planners study_acquisition:study_acquisition)
+    extra=("dataset=$world" "seed=0,1,2")
+fi
+for entry in "${order[@]}"; do
+    preset="${entry%%:*}"
+    name="${entry##*:}"
+    args=()
+    if [[ "$world" != synthetic ]]; then
+        name="${name}_${world}"
+        args=("${extra[@]}" "sweep.name=$name")
+    fi
+    python -m ippal.sweep -m "experiment=$preset" "${args[@]}" || echo "warning: $preset had failed jobs" >&2
+    python -m ippal.report.study --collect "sweeps/$name" "docs/studies/$name"
+done
+python -m ippal.report.study --all docs/studies
