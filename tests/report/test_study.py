@@ -207,3 +207,26 @@ def test_the_report_is_logged_to_mlflow_on_request(tmp_path):
     assert "coverage_bald_mc/d_auc_vs_reference" not in run.data.metrics  # the reference itself
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"report.md", "report.png", "report.json"}
     assert list(tmp_path.glob("mlartifacts/**/report.md")), "artifacts beside the database"
+
+
+def test_a_pretrain_seed_tied_to_the_seed_is_no_factor(tmp_path):
+    """The study presets set pretrain.seed = seed: such records still group (and pair) across seeds."""
+    import json
+    import shutil
+
+    from ippal.report.records import load_records
+
+    jobs = tmp_path / "study" / "jobs"
+    shutil.copytree(FIXTURE / "jobs", jobs)
+    for f in jobs.glob("*.json"):
+        record = json.loads(f.read_text())
+        record["config"]["pretrain.seed"] = record["config"]["seed"]
+        f.write_text(json.dumps(record))
+    records = load_records(tmp_path / "study")
+    assert {r.config["pretrain.seed"] for r in records} == {"seed"}
+    groups = {}
+    for r in records:
+        groups.setdefault(r.factors(), set()).add(r.seed)
+    assert sorted(map(sorted, groups.values())) == [[0, 1, 2]] * 3
+    # Not tied in every record (the fixture as committed: pretrain.seed 0 for seeds 0-2): left as it is.
+    assert {r.config["pretrain.seed"] for r in load_records(FIXTURE)} == {0}

@@ -22,7 +22,7 @@ import json
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +81,11 @@ class JobRecord:
 
     def factors(self) -> tuple[Any, ...]:
         """The values of :data:`FACTORS` (hashable: lists as tuples)."""
-        return tuple(_hashable(self.config.get(k)) for k in FACTORS)
+        return tuple(_hashable(self.factor(k)) for k in FACTORS)
+
+    def factor(self, key: str) -> Any:
+        """One of :data:`FACTORS` as :meth:`factors` gives it."""
+        return self.config.get(key)
 
     def curve(self, key: str) -> tuple[list[float], list[float]]:
         """Labelled images and ``key`` per iteration (NaN where a row lacks it or holds null)."""
@@ -211,4 +215,13 @@ def load_records(study_dir: Path) -> list[JobRecord]:
     files = sorted((Path(study_dir) / "jobs").glob("*.json"))
     if not files:
         raise DataError(Path(study_dir) / "jobs", "no job records (collect them with --collect SWEEP_DIR DEST)")
-    return [load_record(p) for p in files]
+    records = [load_record(p) for p in files]
+    return tie_pretrain_seed(records)
+
+
+def tie_pretrain_seed(records: list[JobRecord]) -> list[JobRecord]:
+    """``records`` with ``pretrain.seed`` replaced by ``"seed"`` if it equals the seed in every record (the
+    study presets tie them: each seed its own pre-trained network), so that it is no factor of its own."""
+    if len({r.seed for r in records}) < 2 or any(r.config.get("pretrain.seed") != r.seed for r in records):
+        return records
+    return [replace(r, config={**r.config, "pretrain.seed": "seed"}) for r in records]
