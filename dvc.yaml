@@ -155,8 +155,10 @@ stages:
         - src/ippal/config/iterations.py
         - src/ippal/config/params.py
         - src/ippal/config/resolvers.py
+        - src/ippal/config/root.py
         - src/ippal/config/schema.py
         - src/ippal/config/structured.py
+        - src/ippal/config/targets.py
         - src/ippal/core/__init__.py
         - src/ippal/core/atomic.py
         - src/ippal/core/errors.py
@@ -164,7 +166,14 @@ stages:
         - src/ippal/core/jsonio.py
         - src/ippal/core/logs.py
         - src/ippal/core/rect.py
+        - src/ippal/core/seeding.py
         - src/ippal/labelling
+        - src/ippal/mapping/__init__.py
+        - src/ippal/mapping/grid.py
+        - src/ippal/mapping/terrain.py
+        - src/ippal/mapping/tiles.py
+        - src/ippal/mission/__init__.py
+        - src/ippal/mission/predictions.py
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/guard.py
@@ -183,7 +192,9 @@ stages:
         - data/missions/${item.mission}
         - data/labelled/${item.labelled_before}
       params:
+        - seed
         - labelling
+        - annotator
         - uav.camera
       outs:
         - data/labelled/${item.labelled_after}

@@ -78,6 +78,12 @@ labelling:
   mode: oracle
   folder: labelling
   label_format: colour
+  pseudo_labels:
+    enabled: false
+    min_probability: 0.9
+    max_score_quantile: 0.5
+    fraction: 0.05
+    class_balanced: true
 evaluation:
   inference: null
   ece_bins: 20
@@ -123,6 +129,7 @@ pretrain:
     val_batch_size: 64
     selection: best_val
     ema_decay: null
+    pseudo_label_weight: 1.0
 train:
   batch_size: 8
   max_steps: 300
@@ -141,6 +148,7 @@ train:
   val_batch_size: 64
   selection: last
   ema_decay: 0.98
+  pseudo_label_weight: 1.0
 tracking:
   enabled: true
   uri: null
@@ -240,3 +248,6 @@ planner:
   popsize: 12
   maxiter: 45
   blocks_per_footprint: 16
+annotator:
+  _target_: ippal.labelling.annotators.DenseAnnotator
+  name: dense

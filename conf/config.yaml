@@ -12,5 +12,6 @@ defaults:
   - model: unet
   - acquisition: bald_mc
   - planner: cmaes
+  - annotator: dense      # which pixels are labelled: dense, or sparse (random, uncertainty, impurity, superpixels)
   - compute: fp32        # float32; compute=fast / bf16 are faster on AVX-512-BF16/AMX CPUs (docs/benchmarks.md)
   - experiment: null      # presets in conf/experiment/ (e.g. experiment=tiny) override everything above

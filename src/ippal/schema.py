@@ -3,7 +3,7 @@
 :class:`ExperimentConfig` aggregates the section dataclasses of the rooms (``mission`` ->
 :class:`~ippal.mission.config.MissionConfig`, ``uav.camera`` -> :class:`~ippal.uav.camera.CameraConfig`,
 ...). Their field defaults are the defaults; ``conf/`` only chooses group options and overrides values.
-The groups that choose *code* (``planner``, ``acquisition``, ``model``) get a structured config generated
+The groups that choose *code* (``planner``, ``acquisition``, ``annotator``, ``model``) get a structured config generated
 from the target's constructor signature (the signature is the schema): ``conf/planner/cmaes.yaml`` names
 it in its defaults list (``/target/<class path>@_here_``) and states only what differs.
 
@@ -103,6 +103,9 @@ class ExperimentConfig:
     """Chosen in conf/acquisition/ (the acquisition function's constructor signature)."""
     planner: Any = MISSING
     """Chosen in conf/planner/ (the planner's constructor signature)."""
+    annotator: Any = MISSING
+    """Chosen in conf/annotator/ (the annotator's constructor signature): which pixels of each collected
+    image are labelled (dense, or a sparse per-image pixel budget)."""
 
     def __post_init__(self) -> None:
         check(self.num_missions >= 1, self, "num_missions", "at least 1 mission")
@@ -183,6 +186,7 @@ def _ensemble_size_default() -> int:
 TARGET_GROUPS: dict[str, TargetGroup] = {
     "planner": TargetGroup("ippal.planning", "ippal.planning.base:Planner"),
     "acquisition": TargetGroup("ippal.acquisition", "ippal.acquisition.base:Acquisition"),
+    "annotator": TargetGroup("ippal.labelling", "ippal.labelling.annotators:Annotator"),
     "model": TargetGroup(
         "ippal.learning",
         "torch.nn:Module",
@@ -292,7 +296,7 @@ def validate_experiment(cfg: Any, sweep: bool = False) -> ExperimentConfig:
     targets = {group: target_node(data.get(group), group) for group in TARGET_GROUPS}
     typed = build(SweepConfig if sweep else ExperimentConfig, {**data, **targets}, "")
     built = {}
-    for group in ("planner", "acquisition"):
+    for group in ("planner", "acquisition", "annotator"):
         base = TARGET_GROUPS[group].base_class()
         built[group] = instantiate(targets[group], group, group, base)
     spec = NetworkSpec.from_config(targets["model"], "model")

@@ -39,11 +39,48 @@ def _miou_and_accuracy(pred: np.ndarray, truth: np.ndarray, num_classes: int, ig
     return float(iou.mean()), float(tp.sum() / valid.sum())
 
 
+def assert_labels_consistent(labelled: ImageSet, truth: np.ndarray, params: DictConfig) -> None:
+    """A labelled set against the world's ground truth ``truth`` (N, H, W) and its recorded cost.
+
+    Dense labels are the ground truth; sparse point labels agree with it wherever they are set (superpixel
+    labels, one majority class per region, mostly), each image's
+    labelled pixels are at most its ``human_pixels`` (point annotators: exactly the budget); pseudo
+    labels never cover a human-labelled pixel and ``pseudo_correct`` counts those equal to the truth;
+    ``meta["cost"]`` sums the records.
+    """
+    ignore = labelled.ignore_index
+    assert labelled.labels is not None
+    has = labelled.labels != ignore
+    annotator = str(OmegaConf.select(params, "annotator.name", default="dense"))
+    if annotator == "superpixels":  # one class per region, its majority: most pixels agree, not all
+        assert (labelled.labels[has] == truth[has]).mean() > 0.5
+    else:
+        np.testing.assert_array_equal(labelled.labels[has], truth[has])
+    human = np.array([r["human_pixels"] for r in labelled.records])
+    assert (has.reshape(len(labelled), -1).sum(axis=1) <= human).all()
+    if annotator == "dense":
+        np.testing.assert_array_equal(labelled.labels, truth)
+        assert (human == truth[0].size).all() and all(r["clicks"] is None for r in labelled.records)
+    elif annotator in ("random", "uncertainty", "impurity"):
+        assert (human == max(1, round(float(OmegaConf.select(params, "annotator.fraction")) * truth[0].size))).all()
+    pseudo_pixels = np.zeros(len(labelled), np.int64)
+    if labelled.pseudo_labels is not None:
+        pseudo = labelled.pseudo_labels != ignore
+        assert not (pseudo & has).any()
+        pseudo_pixels = pseudo.reshape(len(labelled), -1).sum(axis=1)
+        correct = (pseudo & (labelled.pseudo_labels == truth)).reshape(len(labelled), -1).sum(axis=1)
+        assert [r["pseudo_correct"] for r in labelled.records] == correct.tolist()
+    assert [r["pseudo_pixels"] for r in labelled.records] == pseudo_pixels.tolist()
+    cost = labelled.meta["cost"]
+    assert cost["images"] == len(labelled) and cost["human_pixels"] == int(human.sum())
+    assert cost["pseudo_pixels"] == int(pseudo_pixels.sum())
+
+
 def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
     """The labelled sets, the curve and the final metrics of a finished chain agree with their inputs.
 
     * labelled set i holds exactly the images of missions 0..i, in order, with the world's ground truth
-      at their poses (oracle mode);
+      at their poses where labelled, and its recorded cost (oracle mode; :func:`assert_labels_consistent`);
     * ``evaluation.json`` has num_missions + 1 rows, row k trained on the images of missions 0..k-1
       (0, then strictly increasing), and the summary's final/pre-trained figures are its last/first rows;
     * every row's mIoU and accuracy equal a recomputation from the saved checkpoint and test set;
@@ -67,7 +104,7 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
                 expected = expected.concatenate(m)
             assert len(labelled) == sum(counts[: i + 1])
             np.testing.assert_array_equal(labelled.images, expected.images)
-            np.testing.assert_array_equal(labelled.labels, oracle_labels(expected, world, camera).labels)
+            assert_labels_consistent(labelled, oracle_labels(expected, world, camera).labels, params)
 
     rows = json.loads((root / "metrics/evaluation.json").read_text())["iterations"]
     assert [r["iteration"] for r in rows] == list(range(num_missions + 1))

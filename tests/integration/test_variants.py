@@ -19,6 +19,12 @@ VARIANTS = {
     "novelty+local+stream": ["acquisition=novelty", "planner=local", "mapping.sensor_rate_hz=0.5"],
     "bald+cmaes+no-prior": ["planner=cmaes", "planner.maxiter=5", "mapping.informed_prior=false"],
     "random+frontier": ["acquisition=random", "planner=frontier"],
+    "uncertainty-pixels+pseudo": [
+        "annotator=uncertainty",
+        "labelling.pseudo_labels.enabled=true",
+        "labelling.pseudo_labels.min_probability=0.2",  # the tiny chain's network is barely trained
+    ],
+    "superpixels+frontier": ["annotator=superpixels", "planner=frontier"],
     "uniform+mcts+fixed-prior": [
         "acquisition=uniform",
         "acquisition.prior_quantile=null",
@@ -42,6 +48,8 @@ def test_variant_runs_end_to_end(name, tmp_path):
     if "novelty" in name:
         assert metrics["novelty_database_images"] > 0
         assert (tmp_path / "data/missions/mission_01/maps/novelty.npy").exists()
+    if "pseudo" in name:  # the tiny chain's map is confident enough for some pseudo labels
+        assert ImageSet.load(tmp_path / "data/labelled/labelled_01").meta["cost"]["pseudo_pixels"] > 0
     if "stream" in name:
         assert metrics["stream_images"] > 0
     if name.startswith("uniform"):  # a constant layer; the fixed prior 0.1 at every decision

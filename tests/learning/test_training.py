@@ -300,3 +300,31 @@ def test_ema_weights_differ_from_the_raw_weights(data):
 def test_bad_ema_decay_is_refused():
     with pytest.raises(Exception, match="ema_decay"):
         TrainConfig(ema_decay=1.0)
+
+
+def test_mixed_cross_entropy_weighs_pseudo_pixels_and_reduces_to_the_human_loss():
+    from ippal.learning.training import mixed_cross_entropy, weighted_cross_entropy
+
+    gen = torch.Generator().manual_seed(0)
+    logits = torch.randn(2, 3, 4, 4, generator=gen)
+    labels = torch.randint(0, 3, (2, 4, 4), generator=gen)
+    labels[:, :2] = 255  # the top half has no human label
+    pseudo = torch.full_like(labels, 255)
+    weight = torch.tensor([0.5, 1.0, 2.0])
+    none = mixed_cross_entropy(logits, labels, pseudo, weight, 0.7, 255)
+    torch.testing.assert_close(none, weighted_cross_entropy(logits, labels, weight, 255))
+    pseudo[:, 0] = 1  # pseudo labels in the top row, and one on a human pixel (ignored there)
+    pseudo[0, 3, 3] = 0
+    per_pixel = torch.nn.functional.cross_entropy(
+        logits, torch.where(labels == 255, pseudo, labels), reduction="none", ignore_index=255
+    )
+    human, extra = labels != 255, (pseudo != 255) & (labels == 255)
+    a = 1.0 * human + 0.7 * extra
+    w = weight[torch.where(labels == 255, pseudo, labels).clamp_max(2)] * (human | extra)
+    expected = (per_pixel * a * w).sum() / (a * w).sum()
+    torch.testing.assert_close(mixed_cross_entropy(logits, labels, pseudo, weight, 0.7, 255), expected)
+    # weight 0: the pseudo pixels drop out
+    torch.testing.assert_close(
+        mixed_cross_entropy(logits, labels, pseudo, weight, 0.0, 255),
+        weighted_cross_entropy(logits, labels, weight, 255),
+    )

@@ -4,6 +4,8 @@ On disk an image set is a folder::
 
     images.npy     (N, H, W, 3) uint8, RGB
     labels.npy     (N, H, W) uint8 class indices (absent for unlabelled sets)
+    pseudo_labels.npy  (N, H, W) uint8 pseudo labels (optional; never human labels: from the terrain map,
+                   the ignore index where there is none)
     manifest.json  {"meta": {...}, "records": [{"pose": [x, y, z], ...}, ...]}
 
 Arrays are stored uncompressed: ``.npy`` files are byte-identical for identical content, which keeps
@@ -26,12 +28,14 @@ from ippal.core.jsonio import read_json, write_json
 
 @dataclass
 class ImageSet:
-    """Images ``(N, H, W, 3)`` uint8, labels ``(N, H, W)`` uint8 or ``None``, one record per image."""
+    """Images ``(N, H, W, 3)`` uint8, labels ``(N, H, W)`` uint8 or ``None``, one record per image, and
+    optional pseudo labels ``(N, H, W)`` uint8 kept apart from the (human) labels."""
 
     images: np.ndarray
     labels: np.ndarray | None = None
     records: list[dict[str, Any]] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    pseudo_labels: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.images.ndim != 4 or self.images.shape[-1] != 3 or self.images.dtype != np.uint8:
@@ -41,6 +45,13 @@ class ImageSet:
             raise ValueError(
                 f"labels must be (N, H, W) uint8 matching images {self.images.shape[:3]}, "
                 f"got {self.labels.shape} {self.labels.dtype}"
+            )
+        if self.pseudo_labels is not None and (
+            self.pseudo_labels.shape != self.images.shape[:3] or self.pseudo_labels.dtype != np.uint8
+        ):
+            raise ValueError(
+                f"pseudo labels must be (N, H, W) uint8 matching images {self.images.shape[:3]}, "
+                f"got {self.pseudo_labels.shape} {self.pseudo_labels.dtype}"
             )
         if not self.records:
             self.records = [{} for _ in range(n)]
@@ -71,8 +82,16 @@ class ImageSet:
         labels = np.zeros((0, h, w), np.uint8) if labelled else None
         return cls(images, labels, [], dict(meta or {}))
 
+    @property
+    def ignore_index(self) -> int:
+        """The ignore value of the set's classes (``meta["classes"]``; 255 when the meta has none)."""
+        return int(self.meta.get("classes", {}).get("ignore_index", 255))
+
     def concatenate(self, other: ImageSet) -> ImageSet:
-        """A new set with ``other`` appended; both must be labelled alike and have one image size."""
+        """A new set with ``other`` appended; both must be labelled alike and have one image size.
+
+        Pseudo labels are kept when either set has them (the other's images get the ignore index).
+        """
         if len(self) and len(other) and self.image_size != other.image_size:
             raise ValueError(f"image sizes differ: {self.image_size} vs {other.image_size}")
         if (self.labels is None) != (other.labels is None):
@@ -81,12 +100,22 @@ class ImageSet:
         labels = None
         if self.labels is not None and other.labels is not None:
             labels = np.concatenate([self.labels, other.labels]) if len(self) else other.labels.copy()
-        return ImageSet(images, labels, [*self.records, *other.records], dict(self.meta))
+        pseudo = None
+        if self.pseudo_labels is not None or other.pseudo_labels is not None:
+            pseudo = np.concatenate([self._pseudo_or_ignore(), other._pseudo_or_ignore(self.ignore_index)])
+        return ImageSet(images, labels, [*self.records, *other.records], dict(self.meta), pseudo)
+
+    def _pseudo_or_ignore(self, ignore_index: int | None = None) -> np.ndarray:
+        if self.pseudo_labels is not None:
+            return self.pseudo_labels
+        fill = self.ignore_index if ignore_index is None else ignore_index
+        return np.full(self.images.shape[:3], fill, np.uint8)
 
     def subset(self, indices: np.ndarray | list[int]) -> ImageSet:
         idx = np.asarray(indices, dtype=np.int64)
         labels = None if self.labels is None else self.labels[idx]
-        return ImageSet(self.images[idx], labels, [self.records[i] for i in idx], dict(self.meta))
+        pseudo = None if self.pseudo_labels is None else self.pseudo_labels[idx]
+        return ImageSet(self.images[idx], labels, [self.records[i] for i in idx], dict(self.meta), pseudo)
 
     def save(self, folder: str | os.PathLike[str]) -> None:
         """Write the set atomically to ``folder`` (replacing an existing one)."""
@@ -99,6 +128,8 @@ class ImageSet:
         np.save(folder / "images.npy", np.ascontiguousarray(self.images), allow_pickle=False)
         if self.labels is not None:
             np.save(folder / "labels.npy", np.ascontiguousarray(self.labels), allow_pickle=False)
+        if self.pseudo_labels is not None:
+            np.save(folder / "pseudo_labels.npy", np.ascontiguousarray(self.pseudo_labels), allow_pickle=False)
         write_json(folder / "manifest.json", {"meta": self.meta, "count": len(self), "records": self.records})
 
     @classmethod
@@ -113,8 +144,10 @@ class ImageSet:
         labels = _load_array(labels_path) if labels_path.exists() else None
         if require_labels and labels is None:
             raise DataError(folder, "labels.npy missing: this image set has not been labelled")
+        pseudo_path = folder / "pseudo_labels.npy"
+        pseudo = _load_array(pseudo_path) if pseudo_path.exists() else None
         try:
-            return cls(images, labels, list(manifest.get("records", [])), dict(manifest.get("meta", {})))
+            return cls(images, labels, list(manifest.get("records", [])), dict(manifest.get("meta", {})), pseudo)
         except ValueError as exc:
             raise DataError(folder, f"inconsistent image set: {exc}") from None
 

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from ippal.config.schema import check
+from ippal.labelling.pseudo import PseudoLabelConfig
 
 
 @dataclass(frozen=True)
@@ -18,6 +19,8 @@ class LabellingConfig:
     label_format: Literal["colour", "index"] = "colour"
     """Human mode: label PNGs colour-coded with the dataset's class colours (black = ignore), or
     grey index images (class index, 255 = ignore)."""
+    pseudo_labels: PseudoLabelConfig = field(default_factory=PseudoLabelConfig)
+    """Pseudo labels from the mission's terrain map for pixels no human labelled (``ippal.labelling.pseudo``)."""
 
     def __post_init__(self) -> None:
         check(bool(self.folder), self, "folder", "a folder path")

@@ -4,6 +4,7 @@ Folder layout (one per mission), ``<labelling.folder>/mission_03/``::
 
     images/000.png ...       the collected images (RGB)
     labels/000.png ...       put the label images here (same size; see manifest.json)
+    requested/000.png ...    sparse annotators only: the pixels to label (white); others are not used
     manifest.json            image ids, poses, SHA-256 of each image's pixels, classes, colours and
                              the expected label format
     stale/                   labels (and the images they were drawn on) moved aside because the
@@ -128,8 +129,13 @@ def _previous_digests(folder: Path) -> dict[str, str]:
         return {}
 
 
-def export(collected: ImageSet, folder: Path, classes: ClassSet, label_format: str) -> ExportReport:
+def export(
+    collected: ImageSet, folder: Path, classes: ClassSet, label_format: str, requested: np.ndarray | None = None
+) -> ExportReport:
     """Write the images and the manifest, keeping the labels that still match their images.
+
+    ``requested`` (N, H, W) bool, from a sparse annotator: written as ``requested/NNN.png`` masks
+    (white = label this pixel); only those pixels of a label are used. None: label every pixel.
 
     An image already in the folder is kept when its pixels equal the mission's image of that id;
     otherwise it is re-exported and its label (if any) moved to ``stale/`` together with the old
@@ -170,6 +176,13 @@ def export(collected: ImageSet, folder: Path, classes: ClassSet, label_format: s
         *_unexpected_files(folder, "labels", len(collected), known),
     ]
     h, w = collected.image_size
+    if requested is not None:
+        (folder / "requested").mkdir(exist_ok=True)
+        for i, mask in enumerate(requested):
+            ok, encoded = cv2.imencode(".png", np.where(mask, 255, 0).astype(np.uint8))
+            if not ok:
+                raise DataError(folder / "requested", "could not encode a request mask as PNG")
+            atomic_write_bytes(folder / "requested" / f"{image_id(i)}.png", encoded.tobytes())
     write_json(
         folder / "manifest.json",
         {
@@ -180,6 +193,7 @@ def export(collected: ImageSet, folder: Path, classes: ClassSet, label_format: s
                     "label": f"labels/{image_id(i)}.png",
                     "pose": r.get("pose"),
                     "sha256": digests[i],
+                    **({"requested": f"requested/{image_id(i)}.png"} if requested is not None else {}),
                 }
                 for i, r in enumerate(collected.records)
             ],
@@ -196,6 +210,11 @@ def export(collected: ImageSet, folder: Path, classes: ClassSet, label_format: s
                     "Paint each pixel in its class colour; black (0, 0, 0) means 'do not know'."
                     if label_format == "colour"
                     else "Store each pixel's class index as an 8-bit grey value; 255 means 'do not know'."
+                )
+                + (
+                    " Only the pixels marked white in requested/ (same file name) are used: label at least those."
+                    if requested is not None
+                    else ""
                 )
                 + " A label belongs to the exact pixels of its image (sha256 here): if the mission's images"
                 " change, labels of changed images are moved to stale/ and the images re-exported."

@@ -91,6 +91,9 @@ class TrainConfig:
     (Lightning's EMAWeightAveraging); None (pre-training's): the raw weights. With ``last`` it lowered the
     re-training spread further (docs/learning.md). The average starts at the initial weights, which keep a
     share decay^max_steps (0.98^300 = 0.2 %): a run of far fewer than 1 / (1 - decay) steps needs a lower decay."""
+    pseudo_label_weight: float = 1.0
+    """Loss weight of a pseudo-labelled pixel relative to a human-labelled one (training sets with pseudo
+    labels, ``labelling.pseudo_labels``): the loss is the weighted mean over both kinds of pixel."""
 
     def __post_init__(self) -> None:
         check(self.batch_size >= 1, self, "batch_size", "a positive batch size")
@@ -101,6 +104,7 @@ class TrainConfig:
         check(self.precision in LIGHTNING_PRECISIONS, self, "precision", f"one of {', '.join(LIGHTNING_PRECISIONS)}")
         check(self.weight_decay is None or self.weight_decay >= 0, self, "weight_decay", "null or >= 0")
         check(self.ema_decay is None or 0 < self.ema_decay < 1, self, "ema_decay", "null or a decay in (0, 1)")
+        check(self.pseudo_label_weight >= 0, self, "pseudo_label_weight", "a loss weight >= 0")
 
 
 def class_weights(labels: np.ndarray, num_classes: int, ignore_index: int, mode: str) -> torch.Tensor | None:
@@ -168,8 +172,36 @@ def weighted_cross_entropy(
     return per_pixel.sum() / counted
 
 
+def mixed_cross_entropy(
+    logits: torch.Tensor,
+    labels: torch.Tensor,
+    pseudo: torch.Tensor,
+    weight: torch.Tensor | None,
+    pseudo_weight: float,
+    ignore_index: int,
+) -> torch.Tensor:
+    """Cross-entropy over human-labelled and pseudo-labelled pixels, the latter weighted ``pseudo_weight``.
+
+    Logits (B, K, H, W); ``labels`` and ``pseudo`` (B, H, W) with ``ignore_index`` where a pixel has no
+    label of that kind (a pixel with both counts as human-labelled only). The weighted mean
+    ``sum_i a_i w_{y_i} ce_i / sum_i a_i w_{y_i}`` with ``a_i`` 1 for human pixels, ``pseudo_weight``
+    for pseudo pixels and ``w`` the class weights: with no pseudo pixels it equals
+    :func:`weighted_cross_entropy`.
+    """
+    human = labels != ignore_index
+    use_pseudo = (pseudo != ignore_index) & ~human
+    target = torch.where(human, labels, torch.where(use_pseudo, pseudo, torch.full_like(labels, ignore_index)))
+    per_pixel = F.cross_entropy(logits, target, ignore_index=ignore_index, reduction="none")
+    counted = human | use_pseudo
+    pixel_weight = human.to(per_pixel.dtype) + use_pseudo.to(per_pixel.dtype) * float(pseudo_weight)
+    if weight is not None:
+        pixel_weight = pixel_weight * weight[target.masked_fill(~counted, 0)]
+    total = pixel_weight.sum()
+    return (per_pixel * pixel_weight).sum() / total.clamp_min(torch.finfo(per_pixel.dtype).tiny)
+
+
 def _augment(x: torch.Tensor, y: torch.Tensor, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
-    """Per-sample random horizontal flip and rotation by k * 90 degrees."""
+    """Per-sample random horizontal flip and rotation by k * 90 degrees (``y`` (B, H, W) or (B, C, H, W))."""
     flips = torch.rand(x.shape[0], generator=gen) < 0.5
     turns = torch.randint(0, 4, (x.shape[0],), generator=gen)
     xs, ys = [], []
@@ -182,7 +214,9 @@ def _augment(x: torch.Tensor, y: torch.Tensor, gen: torch.Generator) -> tuple[to
 
 
 class SegmentationModule(pl.LightningModule):
-    """Trains ``network`` on (uint8 (B, H, W, 3) image, uint8 (B, H, W) label) batches.
+    """Trains ``network`` on (uint8 (B, H, W, 3) image, uint8 (B, H, W) label) batches, or batches with
+    a third member, uint8 (B, H, W) pseudo labels, weighted ``cfg.pseudo_label_weight``
+    (:func:`mixed_cross_entropy`; class weights come from the human labels).
 
     Cross-entropy with ``ignore_index`` and optional class weights, random flips and 90-degree
     rotations drawn from a generator seeded with ``augment_seed``, AdamW with a cosine (or constant)
@@ -220,14 +254,23 @@ class SegmentationModule(pl.LightningModule):
         return x.contiguous(memory_format=torch.channels_last if self.cfg.channels_last else torch.contiguous_format)
 
     def training_step(self, batch, batch_idx):
-        x, y = batch
+        x, y = batch[0], batch[1]
         x = x.permute(0, 3, 1, 2).float().div(255.0)
         y = y.long()
+        pseudo = batch[2].long() if len(batch) > 2 else None
         if self.cfg.augment:
-            x, y = _augment(x, y, self.gen)
+            if pseudo is None:
+                x, y = _augment(x, y, self.gen)
+            else:  # the same flips and turns for both label kinds
+                x, both = _augment(x, torch.stack([y, pseudo], 1), self.gen)
+                y, pseudo = both[:, 0], both[:, 1]
         x = self._layout(x)
         logits = self.network(x)
-        if self.cfg.accelerator == "cpu":  # the fused kernel; bit-identical to earlier results on CPU
+        if pseudo is not None:
+            loss = mixed_cross_entropy(
+                logits, y, pseudo, self.loss_weights, self.cfg.pseudo_label_weight, self.ignore_index
+            )
+        elif self.cfg.accelerator == "cpu":  # the fused kernel; bit-identical to earlier results on CPU
             loss = F.cross_entropy(logits, y, weight=self.loss_weights, ignore_index=self.ignore_index)
         else:
             loss = weighted_cross_entropy(logits, y, self.loss_weights, self.ignore_index)
@@ -330,6 +373,9 @@ def fit(
     started = time.perf_counter()
     weight_decay = cfg.weight_decay if cfg.weight_decay is not None else paper_weight_decay(dropout, len(train_set))
     x_train, y_train = torch.from_numpy(train_set.images), torch.from_numpy(train_set.labels)
+    train_tensors = [x_train, y_train]
+    if train_set.pseudo_labels is not None and cfg.pseudo_label_weight > 0:
+        train_tensors.append(torch.from_numpy(train_set.pseudo_labels))
     x_val, y_val = torch.from_numpy(val_set.images), torch.from_numpy(val_set.labels)
     weights = class_weights(train_set.labels, checkpoint.num_classes, ignore_index, cfg.class_weighting)
     histories, best_all = [], []
@@ -343,7 +389,7 @@ def fit(
         pl.seed_everything(derive_seed(seed, "member", k, bits=32), workers=True, verbose=False)
         loader_gen = torch.Generator().manual_seed(derive_seed(seed, "member", k, "shuffle"))
         train_loader = torch.utils.data.DataLoader(
-            torch.utils.data.TensorDataset(x_train, y_train),
+            torch.utils.data.TensorDataset(*train_tensors),
             batch_size=cfg.batch_size,
             shuffle=True,
             generator=loader_gen,

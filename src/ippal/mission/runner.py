@@ -20,6 +20,7 @@ from ippal.mapping.prior import UnobservedPrior
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
+from ippal.mission.predictions import predictive_entropy
 from ippal.planning.base import MissionContext, Planner, PlannerState
 from ippal.uav.camera import Camera
 from ippal.uav.flight import flight_time
@@ -31,7 +32,8 @@ logger = logging.getLogger(__name__)
 @dataclass
 class FlightLog:
     """What happened: imaged poses (N, 3), the images, per-leg costs, per-decision planning times and
-    the unobserved prior each decision used (acquisition-layer units)."""
+    the unobserved prior each decision used (acquisition-layer units); ``predicted`` (H, W) uint8 classes,
+    ``entropy`` and ``scores`` (H, W) float32 are what perception made of each collected image."""
 
     poses: list[np.ndarray] = field(default_factory=list)
     images: list[np.ndarray] = field(default_factory=list)
@@ -39,6 +41,9 @@ class FlightLog:
     leg_costs_s: list[float] = field(default_factory=list)
     plan_ms: list[float] = field(default_factory=list)
     priors: list[float] = field(default_factory=list)
+    predicted: list[np.ndarray] = field(default_factory=list)
+    entropy: list[np.ndarray] = field(default_factory=list)
+    scores: list[np.ndarray] = field(default_factory=list)
     stream_images: int = 0
     stop_reason: str = ""
 
@@ -143,6 +148,9 @@ def _fly(
             perception.acquisition.add_training_features(percept.features[None])
         log.poses.append(used)
         log.images.append(image)
+        log.predicted.append(percept.probs.argmax(axis=0).astype(np.uint8))
+        log.entropy.append(predictive_entropy(percept.probs))
+        log.scores.append(np.asarray(percept.scores, np.float32))
         log.budget_left_s.append(budget)
         progress.update(cfg.budget_s - budget, images=len(log.poses))
         if len(log.poses) >= cfg.max_images:

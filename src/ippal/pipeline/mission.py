@@ -6,6 +6,8 @@ signal). With ``mapping.informed_prior: false`` every mission starts from an emp
 acquisition scores and no training counts (the paper's ablation). Outputs ``data/missions/mission_ii/``:
 
 * ``collected/``: the images taken (unlabelled image set; poses in the manifest),
+* ``predictions/``: what the network predicted of each collected image in flight (classes, entropy,
+  acquisition score; :mod:`ippal.mission.predictions`), from which sparse annotators choose pixels,
 * ``maps/``: the terrain map layers at the end of the mission,
 * ``path.json`` and ``metrics.json``: the flight log and its summary; ``metrics.json``'s ``signal`` says
   how well the acquisition score ranks the pixels the model misclassifies (AUROC), with the error rate,
@@ -41,6 +43,7 @@ from ippal.mapping.prior import UnobservedPrior
 from ippal.mapping.terrain import Observation, TerrainMap
 from ippal.mission.config import MissionConfig
 from ippal.mission.perception import Perception
+from ippal.mission.predictions import MissionPredictions
 from ippal.mission.runner import FlightLog, fly
 from ippal.pipeline.common import inference_config, network_spec, set_threads
 from ippal.pipeline.evaluation_config import EvaluationConfig
@@ -224,6 +227,9 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
                 records,
                 {"name": f"collected_{iteration:02d}", "classes": world.classes.to_dict()},
             ).write_into(tmp / "collected")
+            MissionPredictions(
+                np.stack(log.predicted), np.stack(log.entropy), np.stack(log.scores), world.classes.num_classes, layer
+            ).write_into(tmp / "predictions")
             tmap.write_into(tmp / "maps", mapping_cfg.store_dtype)
             write_json(
                 tmp / "path.json",
