@@ -4,7 +4,8 @@ A study's report is built from its committed records (``docs/studies/<study>/job
 never from the sweep folders, which stay on the machine that ran them. A record holds:
 
 * ``config``: the factors that identify the job (:data:`IDENTITY`: planner, acquisition, dataset, seed,
-  start corner, informed prior, sensor rate, initialisation, evaluation's predictor);
+  start corner, informed prior, sensor rate, initialisation, annotator, pseudo labels, evaluation's
+  predictor);
 * ``iterations``: the rows of ``metrics/evaluation.json`` (labelled images, test mIoU, accuracy, F1,
   ECE, per-class scores and whatever else evaluation writes, e.g. ``signal_*`` keys);
 * ``summary``: ``metrics/summary.json``;
@@ -46,9 +47,15 @@ IDENTITY: tuple[tuple[str, str, Any], ...] = (
     ("mapping.sensor_rate_hz", "mapping.sensor_rate_hz", 0.0),
     ("pretrain.enabled", "pretrain.enabled", True),
     ("pretrain.seed", "pretrain.seed", 0),
+    ("annotator", "annotator.name", "dense"),
+    ("labelling.pseudo_labels", "labelling.pseudo_labels.enabled", False),
 )
 """(record key, config key, value for an older job whose config lacks the key). ``evaluation.inference``
 (the method the test set was predicted with, from ``metrics/evaluation.json``) is added to these."""
+
+NAMED_ONLY_WHEN_SET = ("annotator", "labelling.pseudo_labels")
+"""Identity keys added after records were first committed: left out of a record's file-name hash while
+they hold their fallback, so that re-collecting an old job keeps its file name (and replaces its record)."""
 
 FACTORS = (*(key for key, _, _ in IDENTITY if key != "seed"), "evaluation.inference")
 """The config factors a study's groups differ in (everything identifying but the seed)."""
@@ -153,7 +160,9 @@ def record_file_name(record: JobRecord) -> str:
     """``<planner>-<acquisition>-<dataset>-s<seed>-<hash>.json``: the same job gives the same name, whatever
     sweep folder (and job number) it ran in, so collecting two sweeps of one study merges them."""
     c = record.config
-    digest = hashlib.sha256(json.dumps(c, sort_keys=True, default=str).encode()).hexdigest()[:8]
+    fallbacks = {key: fallback for key, _, fallback in IDENTITY}
+    hashed = {k: v for k, v in c.items() if not (k in NAMED_ONLY_WHEN_SET and v == fallbacks[k])}
+    digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()[:8]
     return f"{c['planner']}-{c['acquisition']}-{c['dataset']}-s{c['seed']}-{digest}.json"
 
 

@@ -44,10 +44,13 @@ from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import write_json
 from ippal.core.logs import configure_logging
 from ippal.report.curves import PANELS, curve_figure_png, images_to_reach, mean_level
-from ippal.report.records import FACTORS, JobRecord, collect, load_records
+from ippal.report.records import FACTORS, IDENTITY, NAMED_ONLY_WHEN_SET, JobRecord, collect, load_records
 from ippal.report.stats import Interval, paired_difference, t_interval
 
 logger = logging.getLogger("ippal.report.study")  # not __name__: run as __main__, it would not be under "ippal"
+
+FALLBACKS = {key: fallback for key, _, fallback in IDENTITY}
+"""The value an older record takes for each identity key it lacks."""
 
 CURVE_KEYS = tuple(key for key, _ in PANELS)
 
@@ -136,7 +139,11 @@ def summarise(records: Sequence[JobRecord], reference: str = "coverage", control
         "jobs": len(records),
         "seeds": sorted({r.seed for r in records}),
         "varying": {k: list(v) for k, v in varying.items()},
-        "constant": {k: records[0].config.get(k) for k in FACTORS if k not in varying},
+        "constant": {
+            k: records[0].config.get(k)
+            for k in FACTORS
+            if k not in varying and not (k in NAMED_ONLY_WHEN_SET and records[0].config.get(k) == FALLBACKS[k])
+        },
         "common_range": list(span) if span else None,
         "reference": reference,
         "control": control,
