@@ -15,7 +15,7 @@ from ippal.sweep import excluded_by
 from tests.conftest import PROJECT_ROOT
 
 CONF = PROJECT_ROOT / "conf"
-KEYS = {"planner": "planner.name", "acquisition": "acquisition.name"}
+KEYS = {"planner": "planner.name", "acquisition": "acquisition.name", "annotator": "annotator.name"}
 MAP_FREE = {"coverage", "local_random", "global_random"}
 """Planners whose path does not depend on the acquisition function."""
 
@@ -86,3 +86,12 @@ def test_mapping_and_robustness_grids_compose(preset, count):
         for k in sweep_keys:
             assert OmegaConf.select(cfg, k) == job[k]
         assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == preset
+
+
+def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels_but_dense():
+    grid = jobs("study_labelling")
+    assert len(grid) == stated_count("study_labelling") == 54
+    settings = {(j["annotator.name"], j["labelling.pseudo_labels.enabled"]) for j in grid}
+    sparse = ("random", "uncertainty", "impurity", "superpixels")
+    assert settings == {("dense", False), *((a, p) for a in sparse for p in (False, True))}
+    assert {j["planner.name"] for j in grid} == {"cmaes", "coverage"} and {j["seed"] for j in grid} == {0, 1, 2}
