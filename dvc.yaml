@@ -216,6 +216,7 @@ stages:
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/common.py
         - src/ippal/pipeline/guard.py
+        - src/ippal/pipeline/label_cost.py
         - src/ippal/pipeline/layout.py
         - src/ippal/pipeline/retrain.py
         - src/ippal/tracking
@@ -257,6 +258,7 @@ stages:
       - src/ippal/pipeline/evaluate.py
       - src/ippal/pipeline/evaluation_config.py
       - src/ippal/pipeline/guard.py
+      - src/ippal/pipeline/label_cost.py
       - src/ippal/pipeline/layout.py
       - src/ippal/report/__init__.py
       - src/ippal/report/curves.py

@@ -82,6 +82,7 @@ evaluation:
   inference: null
   ece_bins: 20
   signal_images: 64
+  cost_axis: images
 uav:
   camera:
     altitude_m: 16.0

@@ -7,6 +7,7 @@ plotting), and the stages that read neither (pretrain, retrain) do not depend on
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from ippal.config.schema import check
 from ippal.learning.inference import InferenceConfig
@@ -24,6 +25,10 @@ class EvaluationConfig:
     signal_images: int = 64
     """The first N test images on which each mission measures the signal of its acquisition score (AUROC
     for misclassified pixels, ECE) with its own model and inference; 0: not measured on the test set."""
+    cost_axis: Literal["images", "pixels"] = "images"
+    """The label cost on the x axis of ``plots/active_learning.png`` and ``plots/per_class_iou.png``: labelled
+    images, or pixels a person (or the oracle) labelled (``pixels`` needs every model trained on a labelled set
+    that records its cost; MLflow then also gets ``test_by_pixels/...`` at step = human pixels)."""
 
     def __post_init__(self) -> None:
         check(self.ece_bins >= 2, self, "ece_bins", "at least 2 bins")

@@ -2,6 +2,10 @@
 
 Re-training always starts from the pre-trained network (the paper's protocol: no drift, no
 catastrophic forgetting), never from the previous iteration's model. Output ``data/models/model_ii/``.
+
+The labelled set's label cost (``meta["cost"]``: human pixels, clicks, pseudo-label pixels) goes into the
+checkpoint's ``meta["label_cost"]`` (None for a set written before costs were recorded), where
+``evaluate`` reads it (:mod:`ippal.pipeline.label_cost`).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from ippal.core.seeding import derive_seed
 from ippal.learning.models import load_checkpoint
 from ippal.learning.training import fit
 from ippal.pipeline.common import dropout_rate, network_spec, set_threads, train_config
+from ippal.pipeline.label_cost import checked_cost
 from ippal.pipeline.layout import Layout
 from ippal.tracking.runs import tracked_step
 
@@ -35,6 +40,14 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     cfg = train_config(params, "train")
     seed = derive_seed(int(section(params, "seed")), "retrain", iteration)
     ignore = int(labelled.meta["classes"].get("ignore_index", 255))
+    label_cost = checked_cost(labelled.meta.get("cost"), layout.labelled(iteration) / "manifest.json")
+    if label_cost is not None and label_cost["images"] is not None and label_cost["images"] != len(labelled):
+        logger.warning(
+            "%s: its label cost counts %d images but the set holds %d",
+            layout.labelled(iteration),
+            label_cost["images"],
+            len(labelled),
+        )
     with tracked_step(
         params,
         root,
@@ -53,7 +66,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
             lightning_logger,
             label=f"retrain@{iteration}",
         )
-        checkpoint.meta.update({"stage": f"retrain@{iteration}", "iteration": iteration})
+        checkpoint.meta.update({"stage": f"retrain@{iteration}", "iteration": iteration, "label_cost": label_cost})
         metrics = {"train_images": len(labelled), "steps": result.steps, "val": result.best}
         with atomic_output_dir(layout.model(iteration + 1)) as tmp:
             checkpoint.save(tmp / "model.pt")

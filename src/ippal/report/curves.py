@@ -1,4 +1,4 @@
-"""Active-learning curves: segmentation quality against the number of labelled images (matplotlib)."""
+"""Active-learning curves: segmentation quality against the label cost (labelled images or pixels; matplotlib)."""
 
 from __future__ import annotations
 
@@ -9,20 +9,25 @@ import numpy as np
 
 PANELS = (("miou", "mIoU"), ("accuracy", "pixel accuracy"), ("f1", "macro F1"), ("ece", "ECE (lower is better)"))
 
+X_LABELS = {"labelled_images": "labelled images", "labelled_pixels": "labelled pixels (human)"}
+"""Row key of a label cost -> its axis label."""
+
 
 def curve_figure_png(
     series: Mapping[str, Sequence[Mapping[str, float]]],
     title: str,
     bands: Mapping[str, Sequence[Mapping[str, float]]] | None = None,
     span: tuple[float, float] | None = None,
+    x_key: str = "labelled_images",
 ) -> bytes:
-    """PNG bytes of a 2 x 2 figure (mIoU, accuracy, F1, ECE vs labelled images).
+    """PNG bytes of a 2 x 2 figure (mIoU, accuracy, F1, ECE vs the label cost ``x_key``).
 
     Args:
-        series: name -> rows with ``labelled_images`` and the metric keys.
+        series: name -> rows with ``x_key`` and the metric keys.
         bands: optional name -> rows of half widths (same keys: standard deviations, interval half
             widths), drawn as shaded bands mean +- half.
-        span: optional labelled-image range (e.g. a common AUC range), shaded grey on every panel.
+        span: optional range of ``x_key`` (e.g. a common AUC range), shaded grey on every panel.
+        x_key: the row key on the x axis: ``labelled_images`` or ``labelled_pixels`` (human pixels).
     """
     import matplotlib
 
@@ -32,7 +37,7 @@ def curve_figure_png(
     fig, axes = plt.subplots(2, 2, figsize=(10, 7), dpi=100)
     for ax, (key, label) in zip(axes.ravel(), PANELS, strict=True):
         for name, rows in series.items():
-            x = np.array([r["labelled_images"] for r in rows], float)
+            x = np.array([r[x_key] for r in rows], float)
             y = np.array([r.get(key, np.nan) for r in rows], float)
             (line,) = ax.plot(x, y, marker="o", markersize=3, label=name)
             if bands and name in bands:
@@ -40,10 +45,11 @@ def curve_figure_png(
                 ax.fill_between(x, y - s, y + s, color=line.get_color(), alpha=0.18, linewidth=0)
         if span is not None:
             ax.axvspan(*span, color="grey", alpha=0.08, linewidth=0, label="common AUC range")
-        ax.set_xlabel("labelled images")
+        ax.set_xlabel(X_LABELS.get(x_key, x_key))
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
+    if axes[0, 0].get_legend_handles_labels()[0]:  # nothing drawn (no curve recorded the cost): no legend
+        axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     buffer = io.BytesIO()
@@ -52,12 +58,14 @@ def curve_figure_png(
     return buffer.getvalue()
 
 
-def per_class_figure_png(rows: Sequence[Mapping], classes: Sequence[str], title: str) -> bytes:
-    """PNG bytes of one panel: each class's test IoU against the number of labelled images.
+def per_class_figure_png(
+    rows: Sequence[Mapping], classes: Sequence[str], title: str, x_key: str = "labelled_images"
+) -> bytes:
+    """PNG bytes of one panel: each class's test IoU against the label cost ``x_key``.
 
     Args:
-        rows: evaluation rows with ``labelled_images`` and ``per_class_iou`` (class name -> IoU; NaN
-            for a class absent from the test set, drawn as a gap).
+        rows: evaluation rows with ``x_key`` (``labelled_images`` or ``labelled_pixels``) and
+            ``per_class_iou`` (class name -> IoU; NaN for a class absent from the test set, drawn as a gap).
     """
     import matplotlib
 
@@ -65,11 +73,11 @@ def per_class_figure_png(rows: Sequence[Mapping], classes: Sequence[str], title:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=100)
-    x = np.array([r["labelled_images"] for r in rows], float)
+    x = np.array([r[x_key] for r in rows], float)
     for name in classes:
         y = np.array([r["per_class_iou"].get(name, np.nan) for r in rows], float)
         ax.plot(x, y, marker="o", markersize=3, label=name)
-    ax.set_xlabel("labelled images")
+    ax.set_xlabel(X_LABELS.get(x_key, x_key))
     ax.set_ylabel("test IoU")
     ax.set_ylim(0.0, 1.0)
     ax.grid(alpha=0.3)
@@ -83,7 +91,10 @@ def per_class_figure_png(rows: Sequence[Mapping], classes: Sequence[str], title:
 
 
 def area_under_curve(labelled: Sequence[float], values: Sequence[float]) -> float:
-    """Trapezoidal area under a metric curve divided by the range of labelled images (a mean level)."""
+    """Trapezoidal area under a metric curve divided by the range of its label cost (a mean level).
+
+    ``labelled``: (N,) the label cost at each point (labelled images, or human pixels), increasing.
+    """
     x = np.asarray(labelled, float)
     y = np.asarray(values, float)
     if len(x) < 2 or x[-1] <= x[0]:
@@ -91,17 +102,20 @@ def area_under_curve(labelled: Sequence[float], values: Sequence[float]) -> floa
     return float(np.trapezoid(y, x) / (x[-1] - x[0]))
 
 
-def mean_level(labelled: Sequence[float], values: Sequence[float], lo: float, hi: float) -> float:
-    """The mean level of a measured curve over ``[lo, hi]`` labelled images (a common range of curves).
+def mean_level(
+    labelled: Sequence[float], values: Sequence[float], lo: float, hi: float, unit: str = "labelled images"
+) -> float:
+    """The mean level of a measured curve over ``[lo, hi]`` of its label cost (a common range of curves).
 
     Trapezoids on the measured points inside the range; the curve's value at ``lo`` and ``hi`` is
     interpolated linearly between the two measured points around it, never extrapolated. NaN values
     (a metric a row lacks) make the result NaN.
 
     Args:
-        labelled: (N,) labelled images at each measured point, increasing.
+        labelled: (N,) label cost at each measured point (labelled images, or human pixels), increasing.
         values: (N,) the metric at each point.
         lo, hi: the range, inside ``[labelled[0], labelled[-1]]``; ``lo == hi`` gives the value there.
+        unit: what ``labelled`` counts, for the error messages.
 
     Raises:
         ValueError: the range leaves the measured points (extrapolation) or ``lo > hi``.
@@ -110,9 +124,9 @@ def mean_level(labelled: Sequence[float], values: Sequence[float], lo: float, hi
     y = np.asarray(values, float)
     if len(x) == 0 or lo > hi or lo < x[0] or hi > x[-1]:
         measured = f"[{x[0]:g}, {x[-1]:g}]" if len(x) else "no points"
-        raise ValueError(f"range [{lo:g}, {hi:g}] is not inside the measured labelled images {measured}")
+        raise ValueError(f"range [{lo:g}, {hi:g}] is not inside the measured {unit} {measured}")
     if np.any(np.diff(x) < 0):
-        raise ValueError(f"labelled images must not decrease along the curve, got {x.tolist()}")
+        raise ValueError(f"{unit} must not decrease along the curve, got {x.tolist()}")
     if hi == lo:
         return float(np.interp(lo, x, y))
     inside = (x > lo) & (x < hi)
@@ -122,9 +136,10 @@ def mean_level(labelled: Sequence[float], values: Sequence[float], lo: float, hi
 
 
 def images_to_reach(labelled: Sequence[float], values: Sequence[float], target: float) -> float | None:
-    """Labelled images at the first *measured* point after the start whose value is ``>= target``.
+    """The label cost (labelled images, or human pixels) at the first *measured* point after the start whose
+    value is ``>= target``.
 
-    Never interpolated between points, and never the 0-image point (the pre-trained network, which no
+    Never interpolated between points, and never the 0-cost point (the pre-trained network, which no
     planner collected); None when no later point reaches ``target``.
     """
     for x, y in zip(labelled, values, strict=True):

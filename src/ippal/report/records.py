@@ -6,7 +6,9 @@ never from the sweep folders, which stay on the machine that ran them. A record 
 * ``config``: the factors that identify the job (:data:`IDENTITY`: planner, acquisition, dataset, seed,
   start corner, informed prior, sensor rate, initialisation, evaluation's predictor);
 * ``iterations``: the rows of ``metrics/evaluation.json`` (labelled images, test mIoU, accuracy, F1,
-  ECE, per-class scores and whatever else evaluation writes, e.g. ``signal_*`` keys);
+  ECE, per-class scores and whatever else evaluation writes, e.g. ``signal_*`` keys, and the label cost
+  ``labelled_pixels`` (human pixels), ``clicks``, ``pseudo_pixels``, ``pseudo_accuracy``: absent or null in
+  records of jobs run before label costs were recorded, whose pixel cost is then *not recorded*);
 * ``summary``: ``metrics/summary.json``;
 * ``seconds``: the job's own steps (``job.json``; ``job`` is their sum) and the shared stages it
   linked (``tile_dataset`` / ``pretrain`` computed once per configuration in ``sweeps/shared/``,
@@ -53,6 +55,10 @@ IDENTITY: tuple[tuple[str, str, Any], ...] = (
 FACTORS = (*(key for key, _, _ in IDENTITY if key != "seed"), "evaluation.inference")
 """The config factors a study's groups differ in (everything identifying but the seed)."""
 
+COSTS = {"images": "labelled_images", "pixels": "labelled_pixels"}
+"""A label cost a report counts (``--cost``) -> the evaluation row key that holds it (``labelled_pixels``:
+pixels a person or the oracle labelled, pseudo labels excluded)."""
+
 
 def job_complete(job_root: Path) -> bool:
     """Whether ``job_root`` holds a finished job's files: :data:`JOB_RECORD`, ``metrics/summary.json`` and
@@ -87,10 +93,19 @@ class JobRecord:
         """One of :data:`FACTORS` as :meth:`factors` gives it."""
         return self.config.get(key)
 
-    def curve(self, key: str) -> tuple[list[float], list[float]]:
-        """Labelled images and ``key`` per iteration (NaN where a row lacks it or holds null)."""
-        x = [float(r["labelled_images"]) for r in self.rows]
+    def curve(self, key: str, cost: str = "images") -> tuple[list[float], list[float]]:
+        """The label cost (:data:`COSTS`: labelled images, or human pixels) and ``key`` per iteration (NaN
+        where a row lacks it or holds null; see :meth:`cost_recorded`)."""
+        if cost == "images":
+            x = [float(r["labelled_images"]) for r in self.rows]
+        else:
+            x = [_number(r.get(COSTS[cost])) for r in self.rows]
         return x, [_number(r.get(key)) for r in self.rows]
+
+    def cost_recorded(self, cost: str) -> bool:
+        """Whether every row holds the label cost ``cost`` (labelled images always; pixels only in records of
+        jobs run since label costs are recorded)."""
+        return all(math.isfinite(x) for x in self.curve("miou", cost)[0])
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -195,6 +210,9 @@ def load_record(path: Path) -> JobRecord:
     for i, row in enumerate(rows):
         if not isinstance(row, Mapping) or not isinstance(row.get("labelled_images"), (int, float)):
             raise DataError(path, f"iterations[{i}] has no number 'labelled_images'")
+        pixels = row.get("labelled_pixels")
+        if pixels is not None and (isinstance(pixels, bool) or not isinstance(pixels, (int, float)) or pixels < 0):
+            raise DataError(path, f"iterations[{i}] 'labelled_pixels' must be a number >= 0 or null, got {pixels!r}")
     seconds = data.get("seconds") or {}
     return JobRecord(
         str(data.get("job", path.stem)),

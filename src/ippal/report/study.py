@@ -19,9 +19,18 @@ seeds (mean and 95 % Student-t interval, ``ddof=1``; :mod:`ippal.report.stats`):
 
 Writes ``report.md``, ``report.png`` and ``report.json`` into the study folder, offline.
 
+**Pixel cost** (``--cost pixels``; the sweep report with ``evaluation.cost_axis: pixels``): the same
+report with labelled (human) pixels in place of labelled images, written as ``report_pixels.md``,
+``.png`` and ``.json``: the AUC over one labelled-pixel range common to the jobs that recorded their
+pixel cost, *pixels to reach* the reference's final mIoU at measured points only, the curves against
+labelled pixels. Jobs whose records hold no pixel cost (run before label costs were recorded) are *not
+recorded* there: left out of the AUC, the pixels to reach and the curves (their final mIoU still
+counts), never given an invented value; a group with no such job says "not recorded".
+
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
     python -m ippal.report.study docs/studies/study_planners        # the report from the records only
     python -m ippal.report.study --all docs/studies                 # every study report, then docs/findings.md
+    python -m ippal.report.study docs/studies/study_x --cost pixels  # report_pixels.md: cost in labelled pixels
 """
 
 from __future__ import annotations
@@ -44,12 +53,23 @@ from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import write_json
 from ippal.core.logs import configure_logging
 from ippal.report.curves import PANELS, curve_figure_png, images_to_reach, mean_level
-from ippal.report.records import FACTORS, JobRecord, collect, load_records
+from ippal.report.records import COSTS, FACTORS, JobRecord, collect, load_records
 from ippal.report.stats import Interval, paired_difference, t_interval
 
 logger = logging.getLogger("ippal.report.study")  # not __name__: run as __main__, it would not be under "ippal"
 
 CURVE_KEYS = tuple(key for key, _ in PANELS)
+
+REPORT_STEM = {"images": "report", "pixels": "report_pixels"}
+"""The report files of each label cost (``<stem>.md``, ``.png``, ``.json``)."""
+
+UNIT = {"images": "images", "pixels": "pixels"}
+"""A label cost's unit in the report's words and keys (``mean_images``, ``mean_pixels``)."""
+
+COST_TITLE = {"images": "", "pixels": ", cost in labelled pixels"}
+"""What a report's default title adds for its label cost."""
+
+NOT_RECORDED = "not recorded"
 
 
 def signal_values(row: dict[str, Any]) -> dict[str, float]:
@@ -68,10 +88,14 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def common_range(records: Sequence[JobRecord]) -> tuple[float, float] | None:
-    """The labelled-image range every job measured: (largest first point, smallest last point); None if empty."""
-    lo = max(float(r.rows[0]["labelled_images"]) for r in records)
-    hi = min(float(r.rows[-1]["labelled_images"]) for r in records)
+def common_range(records: Sequence[JobRecord], cost: str = "images") -> tuple[float, float] | None:
+    """The range of the label cost ``cost`` (labelled images, or human pixels) every job measured: (largest
+    first point, smallest last point); None if empty or a job did not record that cost."""
+    curves = [r.curve("miou", cost)[0] for r in records]
+    if not curves or not all(math.isfinite(v) for x in curves for v in (x[0], x[-1])):
+        return None
+    lo = max(x[0] for x in curves)
+    hi = min(x[-1] for x in curves)
     return (lo, hi) if hi >= lo else None
 
 
@@ -103,15 +127,21 @@ def group_label(config: dict[str, Any], varying: Sequence[str]) -> str:
     return " / ".join(parts)
 
 
-def summarise(records: Sequence[JobRecord], reference: str = "coverage", control: str = "random") -> dict[str, Any]:
-    """The study's statistics (the content of ``report.json``); see the module docstring."""
+def summarise(
+    records: Sequence[JobRecord], reference: str = "coverage", control: str = "random", cost: str = "images"
+) -> dict[str, Any]:
+    """The study's statistics (the content of ``report.json``, ``report_pixels.json`` for ``cost="pixels"``);
+    see the module docstring."""
+    if cost not in COSTS:
+        raise ValueError(f"cost {cost!r}: expected one of {list(COSTS)}")
     if not records:
         return {"jobs": 0, "groups": {}}
     varying = varying_factors(records)
     members: dict[tuple, list[JobRecord]] = defaultdict(list)
     for record in records:
         members[record.factors()].append(record)
-    span = common_range(records)
+    recorded = [r for r in records if r.cost_recorded(cost)]
+    span = common_range(recorded, cost)
     groups: dict[str, dict[str, Any]] = {}
     configs: dict[str, dict[str, Any]] = {}
     jobs_of: dict[str, list[JobRecord]] = {}
@@ -124,15 +154,15 @@ def summarise(records: Sequence[JobRecord], reference: str = "coverage", control
         label = group_label(jobs[0].config, list(varying))
         configs[label] = {k: jobs[0].config.get(k) for k in FACTORS}
         jobs_of[label] = jobs
-        groups[label] = _group(jobs, span)
+        groups[label] = _group(jobs, span, cost)
     for label, g in groups.items():
         g["config"] = configs[label]
         ref = _reference_of(label, configs, reference)
         g["vs_reference"] = _versus(g, groups[ref], ref) if ref is not None and ref != label else None
-        g["to_reach"] = _to_reach(jobs_of[label], groups[ref], ref) if ref else None
+        g["to_reach"] = _to_reach(jobs_of[label], groups[ref], ref, cost) if ref else None
         ctl = _control_of(label, configs, control)
         g["vs_control"] = _versus(g, groups[ctl], ctl) if ctl is not None else None
-    return {
+    out = {
         "jobs": len(records),
         "seeds": sorted({r.seed for r in records}),
         "varying": {k: list(v) for k, v in varying.items()},
@@ -143,19 +173,28 @@ def summarise(records: Sequence[JobRecord], reference: str = "coverage", control
         "seconds": job_seconds(records),
         "groups": dict(sorted(groups.items())),
     }
+    if cost != "images":  # the image report's keys stay those of the reports committed before pixel costs
+        names = {r.name for r in recorded}
+        out.update({"cost": cost, "not_recorded": sorted(r.name for r in records if r.name not in names)})
+    return out
 
 
-def _group(jobs: list[JobRecord], span: tuple[float, float] | None) -> dict[str, Any]:
-    auc = {r.seed: mean_level(*r.curve("miou"), *span) if span else math.nan for r in jobs}
+def _group(jobs: list[JobRecord], span: tuple[float, float] | None, cost: str = "images") -> dict[str, Any]:
+    """One group's statistics; the AUC, the curves and the final cost over the jobs that recorded ``cost``."""
+    measured = [r for r in jobs if r.cost_recorded(cost)]
+    unit = f"labelled {UNIT[cost]}"
+    auc = {r.seed: mean_level(*r.curve("miou", cost), *span, unit=unit) if span else math.nan for r in measured}
     final = {r.seed: r.curve("miou")[1][-1] for r in jobs}
-    n = min(len(r.rows) for r in jobs)
+    n = min((len(r.rows) for r in measured), default=0)
     mean_rows, half_rows = [], []
     signal_keys = sorted({k for r in jobs for row in r.rows for k in signal_values(row)})
     for k in range(n):
-        intervals = {"labelled_images": t_interval([r.rows[k]["labelled_images"] for r in jobs])}
-        intervals.update({key: t_interval([r.curve(key)[1][k] for r in jobs]) for key in CURVE_KEYS})
+        intervals = {"labelled_images": t_interval([r.rows[k]["labelled_images"] for r in measured])}
+        if cost != "images":
+            intervals[COSTS[cost]] = t_interval([r.curve("miou", cost)[0][k] for r in measured])
+        intervals.update({key: t_interval([r.curve(key)[1][k] for r in measured]) for key in CURVE_KEYS})
         intervals.update(
-            {key: t_interval([signal_values(r.rows[k]).get(key, math.nan) for r in jobs]) for key in signal_keys}
+            {key: t_interval([signal_values(r.rows[k]).get(key, math.nan) for r in measured]) for key in signal_keys}
         )
         mean_rows.append({key: i.mean for key, i in intervals.items()})
         half_rows.append({key: i.half for key, i in intervals.items()})
@@ -163,18 +202,21 @@ def _group(jobs: list[JobRecord], span: tuple[float, float] | None) -> dict[str,
     for key in signal_keys:
         per_seed = [np.nanmean([signal_values(row).get(key, math.nan) for row in r.rows] or [math.nan]) for r in jobs]
         signals[key] = t_interval([float(v) for v in per_seed]).to_dict()
-    return {
+    out = {
         "seeds": [r.seed for r in jobs],
         "jobs": [r.name for r in jobs],
         "auc_miou": t_interval(list(auc.values())).to_dict(),
         "auc_miou_per_seed": auc,
         "final_miou": t_interval(list(final.values())).to_dict(),
         "final_miou_per_seed": final,
-        "final_labelled": float(np.mean([r.rows[-1]["labelled_images"] for r in jobs])),
+        "final_labelled": float(np.mean([r.curve("miou", cost)[0][-1] for r in measured])) if measured else None,
         "signals": signals,
         "mean": mean_rows,
         "ci95_half": half_rows,
     }
+    if cost != "images":
+        out["not_recorded_seeds"] = [r.seed for r in jobs if r not in measured]
+    return out
 
 
 def _others(config: dict[str, Any], skip: tuple[str, ...]) -> tuple:
@@ -221,19 +263,26 @@ def _versus(group: dict[str, Any], other: dict[str, Any], name: str) -> dict[str
     }
 
 
-def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str) -> dict[str, Any]:
+def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str, cost: str = "images") -> dict[str, Any]:
+    """The label cost at which each seed first reaches the reference's final mIoU (measured points only), over
+    the seeds that recorded ``cost``; ``mean_<unit>`` / ``median_<unit>`` over the seeds that reach it."""
     target = reference["final_miou"]["mean"]
-    per_seed = {r.seed: images_to_reach(*r.curve("miou"), target) for r in jobs}
+    measured = [r for r in jobs if r.cost_recorded(cost)]
+    per_seed = {r.seed: images_to_reach(*r.curve("miou", cost), target) for r in measured}
     hits = [v for v in per_seed.values() if v is not None]
-    return {
+    unit = UNIT[cost]
+    out = {
         "reference": name,
         "target_miou": target,
         "per_seed": per_seed,
         "reached": len(hits),
         "of": len(per_seed),
-        "mean_images": float(np.mean(hits)) if hits else None,
-        "median_images": float(np.median(hits)) if hits else None,
+        f"mean_{unit}": float(np.mean(hits)) if hits else None,
+        f"median_{unit}": float(np.median(hits)) if hits else None,
     }
+    if cost != "images":
+        out["not_recorded_seeds"] = [r.seed for r in jobs if r not in measured]
+    return out
 
 
 def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
@@ -261,16 +310,24 @@ def _diff_text(versus: dict[str, Any] | None, key: str) -> str:
     return f"{d.mean:+.3f}" + (f" ± {d.half:.3f}" if math.isfinite(d.half) else "") + f" (n={d.n})"
 
 
-def _interval_text(data: dict[str, Any]) -> str:
+def _interval_text(data: dict[str, Any], unrecorded: bool = False) -> str:
+    """The interval's text; "not recorded" for none where ``unrecorded`` (the group's jobs lack the cost)."""
+    if unrecorded and data["n"] == 0:
+        return NOT_RECORDED
     return Interval(**{k: data[k] for k in ("mean", "half", "std", "n")}).text()
 
 
-def _reach_text(reach: dict[str, Any] | None) -> str:
+def _reach_text(reach: dict[str, Any] | None, cost: str = "images") -> str:
     if reach is None:
         return "n/a (no reference run)"
-    if reach["mean_images"] is None:
-        return f"not reached (0/{reach['of']}, ≥ {reach['target_miou']:.3f})"
-    return f"{reach['mean_images']:.0f} ({reach['reached']}/{reach['of']} seeds, ≥ {reach['target_miou']:.3f})"
+    missing = len(reach.get("not_recorded_seeds", []))
+    if reach["of"] == 0 and missing:
+        return NOT_RECORDED
+    note = f"; {missing} not recorded" if missing else ""
+    mean = reach[f"mean_{UNIT[cost]}"]
+    if mean is None:
+        return f"not reached (0/{reach['of']}, ≥ {reach['target_miou']:.3f}{note})"
+    return f"{mean:.0f} ({reach['reached']}/{reach['of']} seeds, ≥ {reach['target_miou']:.3f}{note})"
 
 
 def duration_text(seconds: float) -> str:
@@ -279,9 +336,12 @@ def duration_text(seconds: float) -> str:
 
 
 def markdown(summary: dict[str, Any], title: str) -> str:
-    """``report.md``: how it was measured, the table, signal metrics, and the curves per iteration."""
+    """``report.md`` (``report_pixels.md``): how it was measured, the table, signal metrics, and the curves
+    per iteration."""
     span, ref, ctl = summary["common_range"], summary["reference"], summary["control"]
     sec = summary["seconds"]
+    cost = summary.get("cost", "images")
+    unit, x_key, pixels = UNIT[cost], COSTS[cost], cost != "images"
     lines = [f"# {title}", ""]
     varying = ", ".join(f"{k} ({', '.join(map(str, v))})" for k, v in summary["varying"].items())
     constant = ", ".join(f"{k} = {v}" for k, v in summary["constant"].items())
@@ -303,24 +363,47 @@ def markdown(summary: dict[str, Any], title: str) -> str:
         ]
     else:
         lines += ["Time: not recorded in these job records.", ""]
-    range_text = f"{span[0]:.0f} to {span[1]:.0f}" if span else "none (no common range)"
+    if span:
+        range_text = f"{span[0]:.0f} to {span[1]:.0f} {unit}"
+    else:  # the image report keeps the wording of the reports committed before pixel costs
+        range_text = "none (no common range)" if pixels else "none (no common range) images"
+    if pixels:
+        missing = summary.get("not_recorded", [])
+        lines += [
+            "Label cost in labelled pixels: pixels a person (or the oracle) labelled; pseudo labels are not "
+            "counted. "
+            + (
+                f"{len(missing)} of {summary['jobs']} jobs did not record their pixel cost (run before label costs "
+                "were recorded): they are left out of the AUC, the pixels to reach and the curves (their final "
+                "mIoU counts) and show as not recorded."
+                if missing
+                else "Every job recorded it."
+            ),
+            "",
+        ]
+        measured = "labelled-pixel range every job that recorded it measured"
+        first = "Pixels to reach"
+    else:
+        measured, first = "labelled-image range every job measured", "Images to reach"
     lines += [
         "Mean over seeds ± the half width of the 95 % Student-t interval (sample std, ddof = 1). "
-        f"AUC: the mean mIoU level over the labelled-image range every job measured ({range_text} images), "
-        "the same range for every group. Images to reach: the first measured point after the pre-trained "
+        f"AUC: the mean mIoU level over the {measured} ({range_text}), "
+        f"the same range for every group. {first}: the first measured point after the pre-trained "
         f"network's at or above {ref}'s final mIoU (mean over the seeds that reach it). Δ: paired per-seed "
         f"differences against {ref} (same acquisition where it ran, else its only run) and against the "
         f"`{ctl}` acquisition of the same planner, with the number of pairs n.",
         "",
-        f"| group | seeds | AUC mIoU | final mIoU | labelled images (final) | images to reach {ref}'s final "
+        f"| group | seeds | AUC mIoU | final mIoU | labelled {unit} (final) | {unit} to reach {ref}'s final "
         f"| Δ AUC vs {ref} | Δ final vs {ref} | Δ AUC vs {ctl} |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
     for name, g in ordered:
+        final_cost = NOT_RECORDED if g["final_labelled"] is None else f"{g['final_labelled']:.0f}"
         lines.append(
-            f"| {name} | {len(g['seeds'])} | {_interval_text(g['auc_miou'])} | {_interval_text(g['final_miou'])} | "
-            f"{g['final_labelled']:.0f} | {_reach_text(g['to_reach'])} | {_diff_text(g['vs_reference'], 'auc_miou')} | "
+            f"| {name} | {len(g['seeds'])} | {_interval_text(g['auc_miou'], pixels)} | "
+            f"{_interval_text(g['final_miou'])} | {final_cost} | {_reach_text(g['to_reach'], cost)} | "
+            f"{_diff_text(g['vs_reference'], 'auc_miou')} | "
             f"{_diff_text(g['vs_reference'], 'final_miou')} | {_diff_text(g['vs_control'], 'auc_miou')} |"
         )
     signal_keys = sorted({k for g in summary["groups"].values() for k in g["signals"]})
@@ -335,16 +418,24 @@ def markdown(summary: dict[str, Any], title: str) -> str:
         for name, g in ordered:
             cells = [_interval_text(g["signals"][k]) if k in g["signals"] else "—" for k in signal_keys]
             lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines += ["", "![curves](report.png)", "", "Per iteration (mean over seeds: labelled images → mIoU):", ""]
+    over = "mean over the seeds that recorded it" if pixels else "mean over seeds"
+    lines += [
+        "",
+        f"![curves]({REPORT_STEM[cost]}.png)",
+        "",
+        f"Per iteration ({over}: labelled {unit} → mIoU):",
+        "",
+    ]
     for name, g in sorted(summary["groups"].items()):
-        lines.append(f"- **{name}**: " + ", ".join(f"{r['labelled_images']:.0f} → {r['miou']:.3f}" for r in g["mean"]))
+        text = ", ".join(f"{r[x_key]:.0f} → {r['miou']:.3f}" for r in g["mean"])
+        lines.append(f"- **{name}**: " + (text if text or not pixels else NOT_RECORDED))
     for key in signal_keys:
-        lines += ["", f"Per iteration (mean over seeds: labelled images → {key}):", ""]
+        lines += ["", f"Per iteration ({over}: labelled {unit} → {key}):", ""]
         for name, g in sorted(summary["groups"].items()):
             if key in g["signals"]:
-                points = [(r["labelled_images"], r.get(key)) for r in g["mean"]]
+                points = [(r[x_key], r.get(key)) for r in g["mean"]]
                 text = ", ".join(f"{x:.0f} → {v:.3f}" for x, v in points if v is not None and math.isfinite(v))
-                lines.append(f"- **{name}**: {text}")
+                lines.append(f"- **{name}**: {text if text or not pixels else NOT_RECORDED}")
     out: list[str] = []
     for line in lines:  # no two blank lines in a row (the constant line may be empty)
         if line or (out and out[-1]):
@@ -357,40 +448,56 @@ def _sort_key(value: float) -> float:
 
 
 def write_study_report(
-    records: Sequence[JobRecord], folder: Path, title: str, reference: str = "coverage", control: str = "random"
+    records: Sequence[JobRecord],
+    folder: Path,
+    title: str,
+    reference: str = "coverage",
+    control: str = "random",
+    cost: str = "images",
 ) -> dict[str, Any]:
-    """Write ``report.md``, ``report.png`` and ``report.json`` of ``records`` into ``folder``; the summary."""
+    """Write ``report.md``, ``report.png`` and ``report.json`` of ``records`` into ``folder`` (for
+    ``cost="pixels"``: ``report_pixels.*``, curves against labelled pixels); the summary."""
     if not records:
         raise DataError(folder, "no job records to report on")
-    summary = summarise(records, reference, control)
+    summary = summarise(records, reference, control, cost)
     summary["title"] = title
-    groups = summary["groups"]
+    groups = {n: g for n, g in summary["groups"].items() if g["mean"]}  # a group without the cost: no curve
     span = tuple(summary["common_range"]) if summary["common_range"] else None
     png = curve_figure_png(
         {n: g["mean"] for n, g in groups.items()},
         f"{title}\nmean over seeds, bands: 95 % t-interval",
         {n: g["ci95_half"] for n, g in groups.items()},
         span,
+        x_key=COSTS[cost],
     )
-    atomic_write_bytes(folder / "report.png", png)
-    atomic_write_text(folder / "report.md", markdown(summary, title))
-    write_json(folder / "report.json", summary)
-    logger.info("report: %s", folder / "report.md")
+    stem = REPORT_STEM[cost]
+    atomic_write_bytes(folder / f"{stem}.png", png)
+    atomic_write_text(folder / f"{stem}.md", markdown(summary, title))
+    write_json(folder / f"{stem}.json", summary)
+    logger.info("report: %s", folder / f"{stem}.md")
     return summary
 
 
-def build(study_dir: Path, title: str | None = None, reference: str = "coverage", control: str = "random") -> dict:
-    """The report of ``study_dir`` from its committed job records (``study_dir/jobs/*.json``) only."""
+def build(
+    study_dir: Path,
+    title: str | None = None,
+    reference: str = "coverage",
+    control: str = "random",
+    cost: str = "images",
+) -> dict:
+    """The report of ``study_dir`` from its committed job records (``study_dir/jobs/*.json``) only (the
+    pixel-cost variant for ``cost="pixels"``)."""
     study_dir = Path(study_dir)
     records = load_records(study_dir)
-    title = title or f"Study report: {study_dir.name} ({len(records)} jobs)"
-    return write_study_report(records, study_dir, title, reference, control)
+    title = title or f"Study report: {study_dir.name} ({len(records)} jobs)" + COST_TITLE[cost]
+    return write_study_report(records, study_dir, title, reference, control, cost)
 
 
 def log_report(uri: str, experiment: str, folder: Path, summary: dict[str, Any], create: bool = False) -> None:
     """Log the report's files and each group's scores to MLflow as a ``report`` run of ``experiment``
     (created when ``create``, with its artifacts in ``mlartifacts/`` beside a SQLite database; otherwise
-    nothing is logged where it does not exist)."""
+    nothing is logged where it does not exist). A pixel-cost report is a run ``report_pixels-<folder>``
+    with ``<group>/auc_miou_pixels`` and ``<group>/d_auc_pixels_vs_reference``."""
     from ippal.tracking.store import ensure_experiment, open_client, sqlite_path
 
     client = open_client(uri, "tracking.uri")
@@ -403,18 +510,20 @@ def log_report(uri: str, experiment: str, folder: Path, summary: dict[str, Any],
         experiment_id = ensure_experiment(client, experiment, artifacts)
     else:
         experiment_id = found.experiment_id
-    run = client.create_run(experiment_id, run_name=f"report-{folder.name}", tags={"ippal.step": "report"})
+    cost = summary.get("cost", "images")
+    stem, suffix = REPORT_STEM[cost], "" if cost == "images" else f"_{cost}"
+    run = client.create_run(experiment_id, run_name=f"{stem}-{folder.name}", tags={"ippal.step": "report"})
     for name, g in summary["groups"].items():
         key = re.sub(r"[^0-9A-Za-z_.\-/ ]", "-", name.replace(" / ", "_").replace(" ", ""))
         values = {
-            "auc_miou": g["auc_miou"]["mean"],
+            f"auc_miou{suffix}": g["auc_miou"]["mean"],
             "final_miou": g["final_miou"]["mean"],
-            "d_auc_vs_reference": (g["vs_reference"] or {}).get("auc_miou", {}).get("mean", math.nan),
+            f"d_auc{suffix}_vs_reference": (g["vs_reference"] or {}).get("auc_miou", {}).get("mean", math.nan),
         }
         for metric, value in values.items():
             if value is not None and math.isfinite(value):
                 client.log_metric(run.info.run_id, f"{key}/{metric}", value)
-    for name in ("report.md", "report.png", "report.json"):
+    for name in (f"{stem}.md", f"{stem}.png", f"{stem}.json"):
         client.log_artifact(run.info.run_id, str(folder / name))
     client.set_terminated(run.info.run_id, "FINISHED")
 
@@ -435,6 +544,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--title", default=None)
     parser.add_argument("--reference", default="coverage", help="planner of the paired differences (default coverage)")
     parser.add_argument("--control", default="random", help="acquisition control of the same planner (default random)")
+    parser.add_argument(
+        "--cost",
+        choices=list(COSTS),
+        default="images",
+        help="label cost of the report: images (report.md, default) or pixels (report_pixels.md: AUC and pixels to "
+        "reach over labelled pixels; the findings page of --all stays image-based)",
+    )
     parser.add_argument("--tracking-uri", default=None, help="also log each report to this MLflow tracking URI")
     parser.add_argument("--experiment", default=None, help="MLflow experiment (default: the study folder's name)")
     args = parser.parse_args(argv)
@@ -452,7 +568,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         else:
             folders = [Path(args.study_dir)]
         for folder in folders:
-            summary = build(folder, args.title if len(folders) == 1 else None, args.reference, args.control)
+            summary = build(folder, args.title if len(folders) == 1 else None, args.reference, args.control, args.cost)
             if args.tracking_uri:
                 log_report(args.tracking_uri, args.experiment or folder.name, folder, summary, create=True)
         if args.all:
