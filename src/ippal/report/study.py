@@ -400,8 +400,10 @@ def markdown(summary: dict[str, Any], title: str) -> str:
     ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
     for name, g in ordered:
         final_cost = NOT_RECORDED if g["final_labelled"] is None else f"{g['final_labelled']:.0f}"
+        seeds, missing = len(g["seeds"]), len(g.get("not_recorded_seeds", []))
+        seeds_text = f"{seeds} ({seeds - missing} with pixel cost)" if missing else f"{seeds}"
         lines.append(
-            f"| {name} | {len(g['seeds'])} | {_interval_text(g['auc_miou'], pixels)} | "
+            f"| {name} | {seeds_text} | {_interval_text(g['auc_miou'], pixels)} | "
             f"{_interval_text(g['final_miou'])} | {final_cost} | {_reach_text(g['to_reach'], cost)} | "
             f"{_diff_text(g['vs_reference'], 'auc_miou')} | "
             f"{_diff_text(g['vs_reference'], 'final_miou')} | {_diff_text(g['vs_control'], 'auc_miou')} |"
