@@ -24,6 +24,7 @@ from ippal.learning.models import load_checkpoint
 from ippal.mission.perception import Perception
 from ippal.pipeline import mission
 from ippal.pipeline.common import inference_config
+from ippal.pipeline.label_cost import checked_cost
 from ippal.uav.camera import Camera, CameraConfig
 from ippal.world.world import World
 
@@ -84,6 +85,11 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
     for k, row in enumerate(rows):
         checkpoint = load_checkpoint(root / f"data/models/model_{k:02d}/model.pt")
         assert k == 0 or checkpoint.meta["train_images"] == row["labelled_images"]
+        # The label cost the labelled set recorded, through retrain's checkpoint meta (null where not recorded).
+        labelled = root / f"data/labelled/labelled_{k - 1:02d}"
+        cost = checked_cost(ImageSet.load(labelled).meta.get("cost"), labelled) if k else None
+        assert checkpoint.meta.get("label_cost") == cost
+        assert row["labelled_pixels"] == (0 if k == 0 else (cost or {}).get("human_pixels"))
         torch.manual_seed(derive_seed(int(params.seed), "evaluate", k))  # as the evaluate stage seeds it
         labels = np.concatenate(
             [
