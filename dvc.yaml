@@ -164,7 +164,12 @@ stages:
         - src/ippal/core/jsonio.py
         - src/ippal/core/logs.py
         - src/ippal/core/rect.py
-        - src/ippal/labelling
+        - src/ippal/labelling/__init__.py
+        - src/ippal/labelling/brush_rle.py
+        - src/ippal/labelling/config.py
+        - src/ippal/labelling/human.py
+        - src/ippal/labelling/labelstudio.py
+        - src/ippal/labelling/oracle.py
         - src/ippal/pipeline/__init__.py
         - src/ippal/pipeline/cli.py
         - src/ippal/pipeline/guard.py

@@ -78,6 +78,7 @@ labelling:
   mode: oracle
   folder: labelling
   label_format: colour
+  tool: png
 evaluation:
   inference: null
   ece_bins: 20

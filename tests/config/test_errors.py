@@ -28,6 +28,7 @@ from tests.conftest import PROJECT_ROOT, compose_params
         ),
         ("uav.camera.resolution_px=[60,64]", r"'uav\.camera\.resolution_px' = \(60, 64\): expected .*multiple of 8"),
         ("labelling.mode=robot", r"'labelling\.mode' = 'robot': expected one of \['oracle', 'human'\]"),
+        ("labelling.tool=cvat", r"'labelling\.tool' = 'cvat': expected one of \['png', 'labelstudio'\]"),
         ("dataset.sets.val_fraction=2", r"'dataset\.sets\.val_fraction' = 2\.0: expected a fraction in \(0, 1\)"),
         ("num_missions=0", r"'num_missions' = 0: expected at least 1 mission"),
         ("planner.horizon=0", r"'planner' = .*horizon.*0.*expected valid arguments for CMAESPlanner"),

@@ -16,8 +16,11 @@ class LabellingConfig:
     folder: str = "labelling"
     """Human mode: where images are exported and label PNGs are expected (relative to the project)."""
     label_format: Literal["colour", "index"] = "colour"
-    """Human mode: label PNGs colour-coded with the dataset's class colours (black = ignore), or
-    grey index images (class index, 255 = ignore)."""
+    """Human mode with ``tool: png``: label PNGs colour-coded with the dataset's class colours
+    (black = ignore), or grey index images (class index, 255 = ignore)."""
+    tool: Literal["png", "labelstudio"] = "png"
+    """Human mode: label PNG files in a folder (png), or a Label Studio project: tasks exported for
+    import, Label Studio's JSON export read back (labelstudio; docs/labelling.md#label-studio)."""
 
     def __post_init__(self) -> None:
         check(bool(self.folder), self, "folder", "a folder path")

@@ -14,7 +14,7 @@ from omegaconf import DictConfig
 from ippal.config.iterations import mission_name
 from ippal.config.params import typed_section
 from ippal.core.imageset import ImageSet
-from ippal.labelling import human
+from ippal.labelling import human, labelstudio
 from ippal.labelling.config import LabellingConfig
 from ippal.labelling.oracle import oracle_labels
 from ippal.pipeline.layout import Layout
@@ -36,8 +36,12 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         new = oracle_labels(collected, world, camera)
     else:
         folder = (root / cfg.folder / mission_name(iteration)).resolve()
-        human.export(collected, folder, world.classes, cfg.label_format)
-        new = human.import_labels(collected, folder, world.classes, cfg.label_format)
+        if cfg.tool == "labelstudio":
+            labelstudio.export(collected, folder, world.classes)
+            new = labelstudio.import_labels(collected, folder, world.classes)
+        else:
+            human.export(collected, folder, world.classes, cfg.label_format)
+            new = human.import_labels(collected, folder, world.classes, cfg.label_format)
     cumulative = earlier.concatenate(new)
     cumulative.meta = {
         "name": f"labelled after mission {iteration}",
