@@ -58,3 +58,65 @@ def mlflow_server(database: Path, port: int, artifacts: Path | None = None) -> I
         except subprocess.TimeoutExpired:
             os.killpg(server.pid, 9)
             server.wait()
+
+
+LABEL_STUDIO_ENV = "IPPAL_LABEL_STUDIO"
+"""Environment variable naming the ``label-studio`` executable (else it is looked up on ``PATH``)."""
+
+
+def label_studio_executable() -> Path | None:
+    """The ``label-studio`` executable: ``$IPPAL_LABEL_STUDIO``, else on ``PATH``; None if there is none."""
+    import shutil
+
+    named = os.environ.get(LABEL_STUDIO_ENV)
+    if named:
+        return Path(named) if Path(named).is_file() else None
+    found = shutil.which("label-studio")
+    return Path(found) if found else None
+
+
+@contextlib.contextmanager
+def label_studio_server(executable: Path, data_dir: Path, port: int, token: str) -> Iterator[str]:
+    """``label-studio start`` on 127.0.0.1:``port`` with its SQLite database in ``data_dir``; stopped on exit.
+
+    Offline: no version check against PyPI, no Sentry, no analytics, no browser. One user whose legacy
+    API token is ``token``. Yields the server's ``http://`` address.
+    """
+    env = {
+        **os.environ,
+        "LATEST_VERSION_CHECK": "false",
+        "SENTRY_DSN": "",
+        "FRONTEND_SENTRY_DSN": "",
+        "COLLECT_ANALYTICS": "false",
+        "LABEL_STUDIO_BASE_DATA_DIR": str(data_dir),
+        "OMP_NUM_THREADS": "1",
+    }
+    command = [str(executable), "start", "--data-dir", str(data_dir), "--internal-host", "127.0.0.1"]
+    command += ["--port", str(port), "--no-browser", "--username", "ippal@example.com", "--password", "ippal-test"]
+    command += ["--user-token", token, "--enable-legacy-api-token"]
+    log = (data_dir / "server.log").open("wb")
+    server = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    uri = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.time() + 300  # the first start migrates a new SQLite database (about a minute on 2 cores)
+        while True:
+            assert server.poll() is None, f"label-studio exited: {(data_dir / 'server.log').read_text()[-3000:]}"
+            try:
+                with urllib.request.urlopen(uri + "/health", timeout=2) as response:
+                    if response.status == 200:
+                        break
+            except OSError:
+                pass
+            assert time.time() < deadline, (
+                f"label-studio did not answer /health: {(data_dir / 'server.log').read_text()[-3000:]}"
+            )
+            time.sleep(1)
+        yield uri
+    finally:
+        os.killpg(server.pid, 15)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, 9)
+            server.wait()
+        log.close()

@@ -2,7 +2,7 @@
 
 Plain HTTP through ``requests`` (the ``labelstudio`` extra; the Label Studio server itself runs from its
 own environment, see docs/labelling.md#label-studio). Tokens: a legacy API token (``Authorization:
-Token ...``) or a personal access token (a JWT refresh token, exchanged at ``/api/token/refresh`` for an
+Token ...``) or a personal access token (a JWT refresh token, exchanged at ``/api/token/refresh/`` for an
 access token). Command line::
 
     python -m ippal.labelling.labelstudio_api upload labelling/mission_00 --url http://127.0.0.1:8080 --token T
@@ -52,7 +52,7 @@ class LabelStudio:
         self.session = requests.Session()
         self._requests = requests
         if token.count(".") == 2:  # a personal access token (JWT refresh token)
-            access = self.request("POST", "/api/token/refresh", json={"refresh": token})["access"]
+            access = self.request("POST", "/api/token/refresh/", json={"refresh": token})["access"]
             self.session.headers["Authorization"] = f"Bearer {access}"
         else:
             self.session.headers["Authorization"] = f"Token {token}"
