@@ -16,13 +16,10 @@ import pytest
 from ippal.core.imageset import ImageSet
 from ippal.labelling import brush_rle, labelstudio
 from ippal.labelling.human import LabelsMissing
-from ippal.labelling.oracle import oracle_labels
-from ippal.pipeline.layout import Layout
-from ippal.uav.camera import Camera, CameraConfig
 from ippal.world.classes import POTSDAM_CLASSES, POTSDAM_COLOURS, ClassSet
-from ippal.world.world import World
 from tests.conftest import compose_params
 from tests.integration.servers import LABEL_STUDIO_ENV, free_port, label_studio_executable, label_studio_server
+from tests.labelling.labelstudio_toys import brush_result, make_mission
 
 pytestmark = pytest.mark.slow
 
@@ -42,29 +39,12 @@ def executable():
     return found
 
 
-def _mission(root):
-    """A project with a world, mission 0's collected images and the empty labelled set; the ground truth."""
-    rng = np.random.default_rng(0)
-    labels = np.repeat(np.repeat(rng.integers(0, 6, (12, 12)), 10, axis=0), 10, axis=1).astype(np.uint8)
-    world = World(rng.integers(0, 255, (120, 120, 3)).astype(np.uint8), labels, 0.5, CLASSES)
-    layout = Layout(root)
-    world.save(layout.world)
-    camera = Camera(CameraConfig(altitude_m=8.0, resolution_px=(32, 32)))
-    images, _, used = camera.capture_many(world, np.array([[10.0, 10.0, 8.0], [30.0, 25.0, 8.0], [50.0, 50.0, 8.0]]))
-    collected = ImageSet(images, None, [{"pose": p.tolist()} for p in used])
-    collected.save(layout.mission(0) / "collected")
-    ImageSet.empty(collected.image_size).save(layout.labelled(-1))
-    truth = oracle_labels(collected, world, camera).labels
-    truth[2, :, :8] = CLASSES.ignore_index  # the labeller leaves a strip unpainted: "do not know"
-    return collected, truth
-
-
 def test_round_trip_through_a_label_studio_server(executable, tmp_path):
     from ippal.labelling.labelstudio_api import LabelStudio, download, upload
     from ippal.pipeline import label
 
     root = tmp_path / "project"
-    collected, truth = _mission(root)
+    collected, truth = make_mission(root, CLASSES)
     params = compose_params(
         ["experiment=tiny", "tracking.enabled=false", "labelling.mode=human", "labelling.tool=labelstudio"]
     )
@@ -100,11 +80,7 @@ def test_round_trip_through_a_label_studio_server(executable, tmp_path):
                     shown[mask] = CLASSES.names.index(r["value"]["brushlabels"][0])
             np.testing.assert_array_equal(shown, np.where(requested[i], predicted[i], 255))
             # The labeller paints the truth (one brush region per class); image 1 is skipped first.
-            result = [
-                labelstudio._brush(f"r{k}", labelstudio.LABEL, name, truth[i] == k)
-                for k, name in enumerate(CLASSES.names)
-                if (truth[i] == k).any()
-            ]
+            result = brush_result(truth[i], CLASSES)
             if i == 1:
                 client.request(
                     "POST", f"/api/tasks/{task['id']}/annotations", json={"result": [], "was_cancelled": True}

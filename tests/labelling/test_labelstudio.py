@@ -17,6 +17,8 @@ from ippal.core.imageset import ImageSet
 from ippal.labelling import brush_rle, labelstudio
 from ippal.labelling.human import LabelsMissing, image_digest
 from ippal.world.classes import POTSDAM_CLASSES, POTSDAM_COLOURS, ClassSet
+from tests.conftest import compose_params
+from tests.labelling.labelstudio_toys import annotate, make_mission
 
 CLASSES = ClassSet(POTSDAM_CLASSES, POTSDAM_COLOURS)
 N, H, W = 3, 12, 10
@@ -29,25 +31,6 @@ def toy():
     truth = rng.integers(0, 6, (N, H, W)).astype(np.uint8)
     truth[1, :4] = CLASSES.ignore_index  # a band nobody labelled
     return ImageSet(images, None, [{"pose": [float(i), 2.0, 16.0]} for i in range(N)]), truth
-
-
-def _annotate(tasks, labels, start_id=1):
-    """What Label Studio exports after a person painted ``labels`` (one brush region per class)."""
-    out = []
-    for t, task in enumerate(copy.deepcopy(tasks)):
-        i = int(task["data"]["ippal_id"])
-        result = [
-            labelstudio._brush(f"r{k}", labelstudio.LABEL, name, labels[i] == k)
-            for k, name in enumerate(CLASSES.names)
-            if (labels[i] == k).any()
-        ]
-        task.pop("predictions", None)
-        task["id"] = start_id + t
-        task["annotations"] = [
-            {"id": 100 + t, "result": result, "was_cancelled": False, "ground_truth": False, "updated_at": "2026-01-01"}
-        ]
-        out.append(task)
-    return out
 
 
 def _write(folder, export):
@@ -157,10 +140,10 @@ def test_predictions_are_pre_annotated_only_on_requested_pixels(toy, tmp_path):
 # --------------------------------------------------------------------------- import
 def test_import_round_trip(exported, caplog):
     collected, truth, folder, tasks = exported
-    export = _annotate(tasks, truth)
+    export = annotate(tasks, truth, CLASSES)
     # A marker region of the requested layer and a skipped second annotation are not read.
     export[0]["annotations"][0]["result"].append(
-        labelstudio._brush("m", labelstudio.REQUESTED, labelstudio.REQUESTED, np.ones((H, W), bool))
+        labelstudio.brush_region("m", labelstudio.REQUESTED, labelstudio.REQUESTED, np.ones((H, W), bool))
     )
     export[0]["annotations"].append({"id": 999, "result": [], "was_cancelled": True, "updated_at": "2027-01-01"})
     _write(folder, export)
@@ -176,8 +159,8 @@ def test_import_round_trip(exported, caplog):
 
 def test_ground_truth_annotation_wins_and_overlaps_become_do_not_know(exported, caplog):
     collected, truth, folder, tasks = exported
-    export = _annotate(tasks, truth)
-    other = _annotate(tasks, (truth + 1) % 6)[0]["annotations"][0]
+    export = annotate(tasks, truth, CLASSES)
+    other = annotate(tasks, (truth + 1) % 6, CLASSES)[0]["annotations"][0]
     export[0]["annotations"] = [
         {**other, "id": 7, "ground_truth": True, "updated_at": "2020-01-01"},
         *export[0]["annotations"],
@@ -186,7 +169,7 @@ def test_ground_truth_annotation_wins_and_overlaps_become_do_not_know(exported, 
     extra = np.zeros((H, W), bool)
     extra[5, 5] = True
     building = 1 if truth[1, 5, 5] != 1 else 2
-    export[1]["annotations"][0]["result"].append(labelstudio._brush("x", "label", CLASSES.names[building], extra))
+    export[1]["annotations"][0]["result"].append(labelstudio.brush_region("x", "label", CLASSES.names[building], extra))
     _write(folder, export)
     with caplog.at_level(logging.WARNING):
         labelled = labelstudio.import_labels(collected, folder, CLASSES)
@@ -201,7 +184,7 @@ def test_missing_export_and_unlabelled_tasks_stop_the_stage(exported):
     collected, truth, folder, tasks = exported
     with pytest.raises(LabelsMissing, match=r"export.json not found: no Label Studio export yet\. .*label_config.xml"):
         labelstudio.import_labels(collected, folder, CLASSES)
-    export = _annotate(tasks, truth)
+    export = annotate(tasks, truth, CLASSES)
     export[1]["annotations"] = []
     export[2]["annotations"][0]["was_cancelled"] = True
     _write(folder, export)
@@ -263,7 +246,7 @@ BAD = {
 @pytest.mark.parametrize("case", list(BAD))
 def test_each_bad_export_gives_a_clear_error(exported, case):
     collected, truth, folder, tasks = exported
-    _write(folder, _bad(_annotate(tasks, truth), case))
+    _write(folder, _bad(annotate(tasks, truth, CLASSES), case))
     before = sorted(p.name for p in folder.rglob("*"))
     with pytest.raises(DataError, match=BAD[case]) as info:
         labelstudio.import_labels(collected, folder, CLASSES)
@@ -274,8 +257,34 @@ def test_each_bad_export_gives_a_clear_error(exported, case):
 def test_a_new_mission_refuses_the_old_export(exported):
     """The mission flown again (other images under the same ids): the old export's labels are refused."""
     collected, truth, folder, tasks = exported
-    _write(folder, _annotate(tasks, truth))
+    _write(folder, annotate(tasks, truth, CLASSES))
     flown_again = ImageSet(collected.images[::-1].copy(), None, collected.records[::-1])
     labelstudio.export(flown_again, folder, CLASSES)
     with pytest.raises(DataError, match=r"task 1 \(image 000\): label refused: its image's SHA-256"):
         labelstudio.import_labels(flown_again, folder, CLASSES)
+
+
+def test_the_label_stage_exports_stops_and_imports_the_export(tmp_path):
+    """``label@0`` with ``labelling.tool=labelstudio``: export and stop, then import Label Studio's export."""
+    from ippal.pipeline import label
+
+    collected, truth = make_mission(tmp_path, CLASSES)
+    params = compose_params(
+        ["experiment=tiny", "tracking.enabled=false", "labelling.mode=human", "labelling.tool=labelstudio"]
+    )
+    with pytest.raises(LabelsMissing, match=r"mission_00/export.json not found: no Label Studio export yet"):
+        label.run(params, tmp_path, 0)
+    folder = tmp_path / "labelling" / "mission_00"
+    assert not (tmp_path / "data/labelled/labelled_00").exists()
+    _write(folder, annotate(json.loads((folder / "tasks.json").read_text()), truth, CLASSES))
+    assert label.run(params, tmp_path, 0) == {"new": 3, "total": 3}
+    labelled = ImageSet.load(tmp_path / "data/labelled/labelled_00", require_labels=True)
+    np.testing.assert_array_equal(labelled.labels, truth)
+    assert labelled.records[0]["labelled_by"] == "human" and labelled.records[0]["pose"] == collected.records[0]["pose"]
+
+
+def test_an_empty_mission_needs_no_export(tmp_path):
+    empty = ImageSet.empty((H, W), labelled=False)
+    labelstudio.export(empty, tmp_path, CLASSES)
+    assert json.loads((tmp_path / "tasks.json").read_text()) == []
+    assert labelstudio.import_labels(empty, tmp_path, CLASSES).labels.shape == (0, H, W)

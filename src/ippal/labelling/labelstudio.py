@@ -93,7 +93,7 @@ def _png(image: np.ndarray, where: object) -> bytes:
     return encoded.tobytes()
 
 
-def _brush(region_id: str, control: str, label: str, mask: np.ndarray) -> dict[str, Any]:
+def brush_region(region_id: str, control: str, label: str, mask: np.ndarray) -> dict[str, Any]:
     """One Label Studio brush result: ``mask`` ``(H, W)`` bool painted with ``label`` of ``control``."""
     h, w = mask.shape
     return {
@@ -147,9 +147,9 @@ def export(
             shown = predictions[i] if requested is None else np.where(requested[i], predictions[i], 255)
             for k, name in enumerate(classes.names):
                 if (mask := shown == k).any():
-                    result.append(_brush(f"{iid}-class{k}", LABEL, name, mask))
+                    result.append(brush_region(f"{iid}-class{k}", LABEL, name, mask))
         if requested is not None and requested[i].any():
-            result.append(_brush(f"{iid}-requested", REQUESTED, REQUESTED, requested[i]))
+            result.append(brush_region(f"{iid}-requested", REQUESTED, REQUESTED, requested[i]))
         if result:
             task["predictions"] = [{"model_version": MODEL_VERSION, "result": result}]
         tasks.append(task)
@@ -276,12 +276,14 @@ def import_labels(collected: ImageSet, folder: Path, classes: ClassSet, export_f
     class set's ignore index where nobody painted.
     """
     path = folder / export_file
+    count, size = len(collected), collected.image_size
+    if count == 0:  # nothing was collected: nothing to label
+        return ImageSet(collected.images, np.zeros((0, *size), np.uint8), [], dict(collected.meta))
     if not path.exists():
         raise LabelsMissing(f"{path} not found: no Label Studio export yet. {instructions(folder)}")
     tasks = read_json(path)
     if not isinstance(tasks, list):
         raise DataError(path, "expected Label Studio's JSON export: a list of tasks")
-    count, size = len(collected), collected.image_size
     ids = {image_id(i): i for i in range(count)}
     by_image: dict[int, tuple[str, dict]] = {}
     for t, task in enumerate(tasks):
@@ -293,9 +295,7 @@ def import_labels(collected: ImageSet, folder: Path, classes: ClassSet, export_f
             raise DataError(
                 path,
                 f"{name}: no image of this mission has the id {iid!r} (expected ids "
-                f"{image_id(0)}..{image_id(count - 1)} from {folder / TASKS})"
-                if count
-                else f"{name}: this mission collected no images",
+                f"{image_id(0)}..{image_id(count - 1)} from {folder / TASKS})",
             )
         if ids[iid] in by_image:
             raise DataError(
