@@ -288,3 +288,24 @@ def test_an_empty_mission_needs_no_export(tmp_path):
     labelstudio.export(empty, tmp_path, CLASSES)
     assert json.loads((tmp_path / "tasks.json").read_text()) == []
     assert labelstudio.import_labels(empty, tmp_path, CLASSES).labels.shape == (0, H, W)
+
+
+def test_the_api_command_says_what_is_missing(exported, monkeypatch, caplog):
+    """No token, an unreachable server, a folder never exported: an error line and exit status 1."""
+    from ippal.labelling import labelstudio_api
+    from tests.integration.servers import free_port
+
+    pytest.importorskip("requests", reason="the labelstudio extra is not installed")
+    _, _, folder, _ = exported
+    monkeypatch.delenv("LABEL_STUDIO_API_KEY", raising=False)
+    cases = [
+        ([], "no API token: pass --token or set LABEL_STUDIO_API_KEY"),
+        (["--token", "t0ken1", "--url", f"http://127.0.0.1:{free_port()}"], "not reachable (POST /api/projects)"),
+    ]
+    for extra, message in cases:
+        caplog.clear()
+        with pytest.raises(SystemExit) as info:
+            labelstudio_api.main(["upload", str(folder), *extra])
+        assert info.value.code == 1 and message in caplog.text
+    with pytest.raises(DataError, match=r"never/label_config.xml: not found: run the label stage first"):
+        labelstudio_api.upload(folder.parent / "never", labelstudio_api.LabelStudio("http://127.0.0.1:1", "t0ken1"))
