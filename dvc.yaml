@@ -167,7 +167,14 @@ stages:
         - src/ippal/core/logs.py
         - src/ippal/core/rect.py
         - src/ippal/core/seeding.py
-        - src/ippal/labelling
+        - src/ippal/labelling/__init__.py
+        - src/ippal/labelling/annotators.py
+        - src/ippal/labelling/brush_rle.py
+        - src/ippal/labelling/config.py
+        - src/ippal/labelling/human.py
+        - src/ippal/labelling/labelstudio.py
+        - src/ippal/labelling/oracle.py
+        - src/ippal/labelling/pseudo.py
         - src/ippal/mapping/__init__.py
         - src/ippal/mapping/grid.py
         - src/ippal/mapping/terrain.py

@@ -78,6 +78,7 @@ labelling:
   mode: oracle
   folder: labelling
   label_format: colour
+  tool: png
   pseudo_labels:
     enabled: false
     min_probability: 0.9

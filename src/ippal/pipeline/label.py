@@ -26,7 +26,7 @@ from ippal.config.params import section, typed_section
 from ippal.config.targets import instantiate
 from ippal.core.imageset import ImageSet
 from ippal.core.seeding import rng_for
-from ippal.labelling import human
+from ippal.labelling import human, labelstudio
 from ippal.labelling.annotators import Annotator, Request
 from ippal.labelling.config import LabellingConfig
 from ippal.labelling.oracle import answer, world_labels
@@ -95,9 +95,15 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         source, by = truth, "oracle"
     else:
         folder = (root / cfg.folder / mission_name(iteration)).resolve()
-        sparse = not all(r.dense for r in requests)
-        human.export(collected, folder, world.classes, cfg.label_format, requested if sparse else None)
-        source, by = human.import_labels(collected, folder, world.classes, cfg.label_format).labels, "human"
+        asked = None if all(r.dense for r in requests) else requested
+        if cfg.tool == "labelstudio":
+            classes = _predicted_classes(mission_dir)
+            labelstudio.export(collected, folder, world.classes, classes, asked)
+            source = labelstudio.import_labels(collected, folder, world.classes).labels
+        else:
+            human.export(collected, folder, world.classes, cfg.label_format, asked)
+            source = human.import_labels(collected, folder, world.classes, cfg.label_format).labels
+        by = "human"
     labels = np.stack([answer(source[k], r, ignore) for k, r in enumerate(requests)]) if requests else truth.copy()
 
     pseudo = None
@@ -142,6 +148,13 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         + f"), {len(cumulative)} labelled in all"
     )
     return {"new": len(new), "total": len(cumulative), "cost": cumulative.meta["cost"]}
+
+
+def _predicted_classes(mission_dir: Path) -> np.ndarray | None:
+    """The mission's predicted classes (N, H, W) uint8 for pre-annotations; None for a mission flown before
+    predictions were kept."""
+    folder = mission_dir / "predictions"
+    return MissionPredictions.load(folder).classes if (folder / "meta.json").is_file() else None
 
 
 def _mlflow_metrics(new: dict, total: dict) -> dict[str, float]:
