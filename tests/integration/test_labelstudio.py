@@ -90,7 +90,7 @@ def test_round_trip_through_a_label_studio_server(executable, tmp_path):
         personal = client.request("POST", "/api/token/")["token"]
         download(folder, LabelStudio(url, personal))
     labelled = label.run(params, root, 0)
-    assert labelled == {"new": 3, "total": 3}
+    assert (labelled["new"], labelled["total"], labelled["cost"]["human_pixels"]) == (3, 3, truth.size)
     out = ImageSet.load(root / "data/labelled/labelled_00", require_labels=True)
     np.testing.assert_array_equal(out.labels, truth)
     np.testing.assert_array_equal(out.images, collected.images)

@@ -277,7 +277,8 @@ def test_the_label_stage_exports_stops_and_imports_the_export(tmp_path):
     folder = tmp_path / "labelling" / "mission_00"
     assert not (tmp_path / "data/labelled/labelled_00").exists()
     _write(folder, annotate(json.loads((folder / "tasks.json").read_text()), truth, CLASSES))
-    assert label.run(params, tmp_path, 0) == {"new": 3, "total": 3}
+    result = label.run(params, tmp_path, 0)
+    assert (result["new"], result["total"], result["cost"]["human_pixels"]) == (3, 3, truth.size)
     labelled = ImageSet.load(tmp_path / "data/labelled/labelled_00", require_labels=True)
     np.testing.assert_array_equal(labelled.labels, truth)
     assert labelled.records[0]["labelled_by"] == "human" and labelled.records[0]["pose"] == collected.records[0]["pose"]
