@@ -92,18 +92,19 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     requests = requests_for(annotator, collected, predictions, seed, iteration)
     requested = np.stack([r.mask for r in requests]) if len(requests) else np.zeros((0, *collected.image_size), bool)
     if cfg.mode == "oracle":
-        source, by = truth, "oracle"
+        source, by, base_records = truth, "oracle", collected.records
     else:
         folder = (root / cfg.folder / mission_name(iteration)).resolve()
         asked = None if all(r.dense for r in requests) else requested
         if cfg.tool == "labelstudio":
             classes = _predicted_classes(mission_dir)
             labelstudio.export(collected, folder, world.classes, classes, asked)
-            source = labelstudio.import_labels(collected, folder, world.classes).labels
+            imported = labelstudio.import_labels(collected, folder, world.classes)
         else:
             human.export(collected, folder, world.classes, cfg.label_format, asked)
-            source = human.import_labels(collected, folder, world.classes, cfg.label_format).labels
-        by = "human"
+            imported = human.import_labels(collected, folder, world.classes, cfg.label_format)
+        assert imported.labels is not None
+        source, by, base_records = imported.labels, "human", imported.records  # records keep e.g. the task
     labels = np.stack([answer(source[k], r, ignore) for k, r in enumerate(requests)]) if requests else truth.copy()
 
     pseudo = None
@@ -117,7 +118,7 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
         )
 
     records = []
-    for k, (record, request) in enumerate(zip(collected.records, requests, strict=True)):
+    for k, (record, request) in enumerate(zip(base_records, requests, strict=True)):
         cost = {"human_pixels": request.pixels, "clicks": request.clicks, "pseudo_pixels": 0, "pseudo_correct": 0}
         if pseudo is not None:
             has = pseudo[k] != ignore
