@@ -1,4 +1,4 @@
-"""Local servers for slow tests: a free 127.0.0.1 port and an ``mlflow server`` that is always stopped."""
+"""Local servers for slow tests: a free 127.0.0.1 port, an ``mlflow server``, a Label Studio server; always stopped."""
 
 from __future__ import annotations
 
@@ -20,6 +20,38 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_until_healthy(
+    server: subprocess.Popen, uri: str, timeout_s: float, name: str, log: Path | None = None
+) -> None:
+    """Poll ``uri``/health until it answers 200; fail if ``server`` exits or ``timeout_s`` passes (with
+    the tail of ``log`` in the message, when given)."""
+
+    def tail() -> str:
+        return f": {log.read_text(errors='replace')[-3000:]}" if log is not None and log.exists() else ""
+
+    deadline = time.time() + timeout_s
+    while True:
+        assert server.poll() is None, f"{name} exited{tail()}"
+        try:
+            with urllib.request.urlopen(uri + "/health", timeout=2) as response:
+                if response.status == 200:
+                    return
+        except OSError:
+            pass
+        assert time.time() < deadline, f"{name} did not answer /health{tail()}"
+        time.sleep(0.5)
+
+
+def stop_server(server: subprocess.Popen) -> None:
+    """Stop ``server``'s process group (SIGTERM, SIGKILL after 20 s)."""
+    os.killpg(server.pid, 15)
+    try:
+        server.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(server.pid, 9)
+        server.wait()
+
+
 @contextlib.contextmanager
 def mlflow_server(database: Path, port: int, artifacts: Path | None = None) -> Iterator[str]:
     """``mlflow server`` on 127.0.0.1:``port`` over ``database``; stopped on exit, also on failure.
@@ -39,25 +71,10 @@ def mlflow_server(database: Path, port: int, artifacts: Path | None = None) -> I
     )
     uri = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.time() + 180
-        while True:
-            assert server.poll() is None, "mlflow server exited"
-            try:
-                with urllib.request.urlopen(uri + "/health", timeout=2) as response:
-                    if response.status == 200:
-                        break
-            except OSError:
-                pass
-            assert time.time() < deadline, "mlflow server did not answer /health"
-            time.sleep(0.5)
+        wait_until_healthy(server, uri, 180, "mlflow server")
         yield uri
     finally:
-        os.killpg(server.pid, 15)  # the server and its uvicorn worker
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, 9)
-            server.wait()
+        stop_server(server)  # the server and its uvicorn worker
 
 
 LABEL_STUDIO_ENV = "IPPAL_LABEL_STUDIO"
@@ -98,25 +115,9 @@ def label_studio_server(executable: Path, data_dir: Path, port: int, token: str)
     server = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     uri = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.time() + 300  # the first start migrates a new SQLite database (about a minute on 2 cores)
-        while True:
-            assert server.poll() is None, f"label-studio exited: {(data_dir / 'server.log').read_text()[-3000:]}"
-            try:
-                with urllib.request.urlopen(uri + "/health", timeout=2) as response:
-                    if response.status == 200:
-                        break
-            except OSError:
-                pass
-            assert time.time() < deadline, (
-                f"label-studio did not answer /health: {(data_dir / 'server.log').read_text()[-3000:]}"
-            )
-            time.sleep(1)
+        # the first start migrates a new SQLite database (about a minute on 2 cores)
+        wait_until_healthy(server, uri, 300, "label-studio", data_dir / "server.log")
         yield uri
     finally:
-        os.killpg(server.pid, 15)
-        try:
-            server.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, 9)
-            server.wait()
+        stop_server(server)
         log.close()
