@@ -22,6 +22,7 @@ from ippal.learning.inference import predict
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import load_checkpoint
 from ippal.mission.perception import Perception
+from ippal.mission.predictions import MissionPredictions
 from ippal.pipeline import mission
 from ippal.pipeline.common import inference_config
 from ippal.pipeline.label_cost import checked_cost
@@ -95,6 +96,12 @@ def assert_chain_consistent(root: Path, params: DictConfig) -> dict:
     for i in range(num_missions):
         metrics = json.loads((root / f"data/missions/mission_{i:02d}/metrics.json").read_text())
         assert metrics["images"] == counts[i] >= 1, (i, metrics["images"], counts[i])
+        predictions = MissionPredictions.load(root / f"data/missions/mission_{i:02d}/predictions")
+        assert len(predictions) == counts[i] and predictions.classes.shape[1:] == missions[i].image_size
+        assert (predictions.classes < predictions.num_classes).all()
+        assert (predictions.entropy >= -1e-6).all() and (
+            predictions.entropy <= np.log(predictions.num_classes) + 1e-5
+        ).all()
     if OmegaConf.select(params, "labelling.mode", default="oracle") == "oracle":
         world = World.load(root / "data/world")
         camera = Camera(CameraConfig(**OmegaConf.to_container(params.uav.camera)))
