@@ -82,7 +82,7 @@ labelling:
   pseudo_labels:
     enabled: false
     min_probability: 0.9
-    max_score_quantile: 0.5
+    max_score_quantile: 0.2
     fraction: 0.05
     class_balanced: true
 evaluation:

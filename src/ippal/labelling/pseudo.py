@@ -40,9 +40,11 @@ class PseudoLabelConfig:
     """Add pseudo labels from the mission's terrain map to the collected images (never human cost)."""
     min_probability: float = 0.9
     """A cell's normalised class posterior must reach this for its pixels to be candidates."""
-    max_score_quantile: float | None = 0.5
+    max_score_quantile: float | None = 0.2
     """Candidates' map acquisition score must be at most this quantile of the observed cells' scores
-    (the lower half: the cells the network is least uncertain about); null: no score test."""
+    (the fifth the network is least uncertain about); null: no score test. Measured on the default
+    world with BALD maps (benchmarks/pseudo_label_accuracy.py, docs/labelling.md): with
+    ``min_probability`` 0.9, q 0.2 gives 80-88 % correct pseudo labels, q 0.5 72-80 %, none 68-74 %."""
     fraction: float | None = 0.05
     """Pseudo-labelled pixels per image on average, as a fraction of its pixels; null: every candidate."""
     class_balanced: bool = True
