@@ -1,4 +1,5 @@
-"""The paper's claims, per world, judged from the committed job records of the studies (issue 12).
+"""The paper's claims, per world, judged from the committed job records of the studies (issue 12), and
+issue 13's labelling targets (:mod:`ippal.report.label_findings`).
 
 Each claim is a set of *comparisons*: a treatment group against a reference group of one source study
 (``docs/studies/<study>/jobs/*.json`` and ``docs/studies/<study>_<world>/``), paired seed by seed
@@ -54,6 +55,7 @@ SWEEPS: dict[str, tuple[str, ...]] = {
     "study_planners": ("study_planners_core", "study_planners"),
     "study_acquisition": ("study_acquisition",),
     "study_mapping": ("study_mapping",),
+    "study_labelling": ("study_labelling",),
 }
 """Source study -> the experiment presets (``conf/experiment/<preset>.yaml``) whose sweep produces its records."""
 
@@ -334,7 +336,14 @@ def findings(root: Path) -> dict[str, Any]:
                 "commands": sweep_commands(claim.study, world),
             }
         worlds[world] = claims
-    return {"studies": folders, "worlds": worlds}
+    # Issue 13's targets (ippal.report.label_findings builds on this module's pairing, hence the late import).
+    from ippal.report.label_findings import label_targets
+
+    labelling = {
+        world: label_targets([r for r in sources["study_labelling"] if r.config["dataset"] == world])
+        for world in worlds
+    }
+    return {"studies": folders, "worlds": worlds, "labelling": labelling}
 
 
 # --------------------------------------------------------------------------- rendering
@@ -396,8 +405,9 @@ def markdown(data: Mapping[str, Any]) -> str:
         lines.append("Records used: none yet (no `docs/studies/<study>/jobs/*.json`): every claim is not measured.")
     lines += [
         "",
-        "Sources: C1 and C3 from study_planners, C2 from study_mapping, C4 from study_acquisition "
-        "(`<study>_<world>` folders for another world, e.g. study_planners_dubai); study_robustness is not used here.",
+        "Sources: C1 and C3 from study_planners, C2 from study_mapping, C4 from study_acquisition, the labelling "
+        "targets (issue 13) from study_labelling (`<study>_<world>` folders for another world, e.g. "
+        "study_planners_dubai); study_robustness is not used here.",
         "",
         RULE,
         "",
@@ -439,6 +449,10 @@ def markdown(data: Mapping[str, Any]) -> str:
             else:
                 lines.append(f"Mechanism: {c['study']} has no `random` / `uniform` control jobs.")
             lines.append("")
+        if world in data.get("labelling", {}):
+            from ippal.report.label_findings import markdown_lines
+
+            lines += markdown_lines(world, data["labelling"][world])
     return "\n".join(lines).rstrip("\n") + "\n"
 
 

@@ -1,0 +1,79 @@
+"""Issue 13's targets from labelling-study records, with hand-computed values."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ippal.report.findings import findings, markdown
+from ippal.report.label_findings import fraction_target, label_targets, uncertainty_target
+from ippal.report.records import IDENTITY, JobRecord
+
+
+def job(planner: str, annotator: str, pseudo: bool, seed: int, pixels: list[float], miou: list[float]) -> JobRecord:
+    config = {key: fallback for key, _, fallback in IDENTITY}
+    config.update(
+        planner=planner,
+        acquisition="bald_mc",
+        dataset="synthetic",
+        seed=seed,
+        annotator=annotator,
+        **{"labelling.pseudo_labels": pseudo, "evaluation.inference": "deterministic"},
+    )
+    rows = [
+        {"labelled_images": 10 * k, "labelled_pixels": p, "miou": m}
+        for k, (p, m) in enumerate(zip(pixels, miou, strict=True))
+    ]
+    return JobRecord(f"{planner}-{annotator}-{pseudo}-s{seed}", config, rows)
+
+
+def test_fraction_target_ratio_interval_and_pixel_share():
+    dense = [
+        job("cmaes", "dense", False, s, [0, 50_000, 100_000], [0.4, 0.5, m]) for s, m in enumerate((0.6, 0.5, 0.5))
+    ]
+    sparse = [
+        job("cmaes", "uncertainty", True, s, [0, 400, 800], [0.4, 0.45, m]) for s, m in enumerate((0.582, 0.49, 0.495))
+    ]
+    # ratios 0.97, 0.98, 0.99: mean 0.98, sd 0.01, half 4.303 * 0.01 / sqrt(3) = 0.02484 -> [0.9552, 1.0048]
+    result = fraction_target([*dense, *sparse], "cmaes", "uncertainty")
+    assert result["miou_ratio"]["mean"] == pytest.approx(0.98)
+    assert result["miou_ratio"]["ci95"][0] == pytest.approx(0.98 - 0.024841, abs=1e-5)
+    assert result["pixel_share_max"] == pytest.approx(0.008)
+    assert result["result"] == "met"
+    two = fraction_target([*dense[:2], *sparse[:2]], "cmaes", "uncertainty")  # [0.8853, 1.0747]: across 0.95
+    assert two["result"] == "inconclusive"
+    greedy = [job("cmaes", "uncertainty", True, s, [0, 1000, 2000], [0.4, 0.5, 0.6]) for s in range(3)]
+    assert fraction_target([*dense, *greedy], "cmaes", "uncertainty")["result"] == "not met"  # 2 % of the pixels
+    assert fraction_target(dense, "cmaes", "uncertainty")["result"] == "not measured"
+
+
+def test_uncertainty_target_is_the_paired_auc_over_labelled_pixels():
+    records = []
+    for seed, high in enumerate((0.5, 0.52, 0.5)):
+        records.append(job("coverage", "uncertainty", False, seed, [0, 100, 200], [0.4, 0.5, 0.6]))
+        records.append(job("coverage", "random", False, seed, [0, 100, 200], [0.4, (0.4 + high) / 2, high]))
+    # AUC over [0, 200]: uncertainty (0.45 + 0.55) / 2 = 0.5; random 0.45, 0.46, 0.45 -> Δ 0.05, 0.04, 0.05
+    result = uncertainty_target(records, "coverage", False)
+    assert result["common_range_pixels"] == [0.0, 200.0]
+    assert result["auc_miou_pixels"]["mean"] == pytest.approx(0.14 / 3)
+    assert result["auc_miou_pixels"]["ci95"][0] == pytest.approx(0.14 / 3 - 4.303 * 0.0057735 / 3**0.5, abs=1e-4)
+    assert result["result"] == "above"
+    assert uncertainty_target(records, "coverage", True)["result"] == "not measured"
+
+
+def test_the_findings_page_has_a_labelling_section_per_world(tmp_path):
+    jobs = tmp_path / "studies" / "study_labelling" / "jobs"
+    jobs.mkdir(parents=True)
+    for record in (
+        job("cmaes", "dense", False, 0, [0, 4096, 8192], [0.4, 0.5, 0.6]),
+        job("cmaes", "random", True, 0, [0, 26, 52], [0.4, 0.45, 0.5]),
+    ):
+        (jobs / f"{record.name}.json").write_text(json.dumps(record.to_dict()))
+    data = findings(tmp_path / "studies")
+    assert data["labelling"]["synthetic"]["jobs"] == 2 and data["labelling"]["dubai"] == {"jobs": 0}
+    t1 = {r["label"]: r for r in data["labelling"]["synthetic"]["T1"]}
+    assert t1["cmaes: random + pseudo labels vs dense"]["miou_ratio"]["mean"] == pytest.approx(0.5 / 0.6)
+    page = markdown(data)
+    assert "### Labelling (synthetic)" in page and "No records in study_labelling_dubai yet" in page
+    assert label_targets([]) == {"jobs": 0}
