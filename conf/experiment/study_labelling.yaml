@@ -23,5 +23,6 @@ sweep:
 evaluation:
   inference:
     method: deterministic
+  cost_axis: pixels   # each job's curve (plots, MLflow test_by_pixels/*) against labelled pixels
 pretrain:
   seed: ${seed}
