@@ -95,3 +95,16 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
     sparse = ("random", "uncertainty", "impurity", "superpixels")
     assert settings == {("dense", False), *((a, p) for a in sparse for p in (False, True))}
     assert {j["planner.name"] for j in grid} == {"cmaes", "coverage"} and {j["seed"] for j in grid} == {0, 1, 2}
+    for annotator, pseudo in sorted(settings):  # each setting composes as the sweep composes it
+        cfg = compose(
+            [
+                "experiment=study_labelling",
+                "planner=cmaes",
+                f"annotator={annotator}",
+                f"labelling.pseudo_labels.enabled={pseudo}",
+            ],
+            CONF,
+            config_name="sweep",
+        )
+        assert cfg.annotator.name == annotator and cfg.labelling.pseudo_labels.enabled is pseudo
+        assert cfg.evaluation.cost_axis == "pixels" and cfg.evaluation.inference.method == "deterministic"
