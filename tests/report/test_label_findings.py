@@ -55,9 +55,9 @@ def test_uncertainty_target_is_the_paired_auc_over_labelled_pixels():
         records.append(job("coverage", "random", False, seed, [0, 100, 200], [0.4, (0.4 + high) / 2, high]))
     # AUC over [0, 200]: uncertainty (0.45 + 0.55) / 2 = 0.5; random 0.45, 0.46, 0.45 -> Δ 0.05, 0.04, 0.05
     result = uncertainty_target(records, "coverage", False)
-    assert result["common_range_pixels"] == [0.0, 200.0]
-    assert result["auc_miou_pixels"]["mean"] == pytest.approx(0.14 / 3)
-    assert result["auc_miou_pixels"]["ci95"][0] == pytest.approx(0.14 / 3 - 4.303 * 0.0057735 / 3**0.5, abs=1e-4)
+    assert result["common_range"] == [0.0, 200.0]
+    assert result["auc_miou"]["mean"] == pytest.approx(0.14 / 3)
+    assert result["auc_miou"]["ci95"][0] == pytest.approx(0.14 / 3 - 4.303 * 0.0057735 / 3**0.5, abs=1e-4)
     assert result["result"] == "above"
     assert uncertainty_target(records, "coverage", True)["result"] == "not measured"
 

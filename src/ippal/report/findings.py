@@ -181,18 +181,21 @@ def pairs_of(records: Sequence[JobRecord], comparison: Comparison) -> list[tuple
     return sorted(pairs, key=lambda p: (p[0].seed, p[0].name))
 
 
-def compare(records: Sequence[JobRecord], comparison: Comparison, reach: bool = False) -> dict[str, Any]:
+def compare(
+    records: Sequence[JobRecord], comparison: Comparison, reach: bool = False, cost: str = "images"
+) -> dict[str, Any]:
     """The paired differences of ``comparison`` (see the module docstring); with ``reach``, also the images the
-    treatment needs to reach the reference's final mIoU of the same seed."""
+    treatment needs to reach the reference's final mIoU of the same seed. ``cost``: the label cost the AUC
+    runs over (:data:`ippal.report.records.COSTS`: labelled images, or human pixels)."""
     pairs = pairs_of(records, comparison)
-    span = common_range([job for pair in pairs for job in pair]) if pairs else None
+    span = common_range([job for pair in pairs for job in pair], cost) if pairs else None
     auc: tuple[dict[int, float], dict[int, float]] = ({}, {})
     final: tuple[dict[int, float], dict[int, float]] = ({}, {})
     for i, pair in enumerate(pairs):
         for side, job in enumerate(pair):
-            x, y = job.curve("miou")
+            x, y = job.curve("miou", cost)
             if span is not None:
-                auc[side][i] = mean_level(x, y, *span)
+                auc[side][i] = mean_level(x, y, *span, unit=f"labelled {cost}")
             final[side][i] = y[-1]
     out: dict[str, Any] = {
         "label": comparison.label,

@@ -25,11 +25,9 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ippal.report.curves import mean_level
-from ippal.report.findings import Comparison, pairs_of, side_of
+from ippal.report.findings import Comparison, compare, pairs_of
 from ippal.report.records import JobRecord
-from ippal.report.stats import paired_difference, t_interval
-from ippal.report.study import common_range
+from ippal.report.stats import t_interval
 
 STUDY = "study_labelling"
 PLANNERS = ("cmaes", "coverage")
@@ -77,33 +75,15 @@ def fraction_target(records: Sequence[JobRecord], planner: str, annotator: str) 
 
 
 def uncertainty_target(records: Sequence[JobRecord], planner: str, pseudo: bool) -> dict[str, Any]:
-    """T2 for one planner, with or without pseudo labels (see the module docstring)."""
+    """T2 for one planner, with or without pseudo labels (see the module docstring): :func:`compare` over
+    labelled pixels (``auc_miou`` and ``common_range`` in pixels)."""
     where = {"planner": planner, "labelling.pseudo_labels": pseudo}
     comparison = Comparison(
         f"{planner}{' + pseudo labels' if pseudo else ''}: uncertainty vs random pixels",
         {**where, "annotator": "uncertainty"},
         {**where, "annotator": "random"},
     )
-    pairs = pairs_of(records, comparison)
-    span = common_range([job for pair in pairs for job in pair], "pixels") if pairs else None
-    auc: tuple[dict[int, float], dict[int, float]] = ({}, {})
-    final: tuple[dict[int, float], dict[int, float]] = ({}, {})
-    for i, pair in enumerate(pairs):
-        for side, job in enumerate(pair):
-            x, y = job.curve("miou", "pixels")
-            if span is not None:
-                auc[side][i] = mean_level(x, y, *span, unit="labelled pixels")
-            final[side][i] = y[-1]
-    out = {
-        "label": comparison.label,
-        "seeds": [t.seed for t, _ in pairs],
-        "jobs": [[t.name, r.name] for t, r in pairs],
-        "common_range_pixels": list(span) if span else None,
-        "auc_miou_pixels": paired_difference(*auc).to_dict(),
-        "final_miou": paired_difference(*final).to_dict(),
-    }
-    out["result"] = side_of(out["auc_miou_pixels"])
-    return out
+    return compare(records, comparison, cost="pixels")
 
 
 def label_targets(records: Sequence[JobRecord]) -> dict[str, Any]:
@@ -163,10 +143,10 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for r in targets["T2"]:
-        span = r["common_range_pixels"]
+        span = r["common_range"]
         cells = [
             r["label"],
-            _interval(r["auc_miou_pixels"]),
+            _interval(r["auc_miou"]),
             _interval(r["final_miou"]),
             f"{span[0]:.0f}–{span[1]:.0f}" if span else "—",
             r["result"],
