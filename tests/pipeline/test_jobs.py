@@ -104,3 +104,31 @@ def test_a_job_run_to_the_end_writes_its_record_and_a_failed_one_does_not(tmp_pa
     with pytest.raises(IppalError):
         jobs.run_job(params, tmp_path / "failed")
     assert not jobs.finished_job(params, tmp_path / "failed")
+
+
+def test_keys_added_at_the_earlier_behaviour_do_not_rerun_finished_jobs_or_move_shared_stages(tmp_path):
+    """A job finished by code before the annotator, pseudo labels and cost axis existed is the same job under
+    newer code with those keys at the values that compute what it computed; at any other value it is not."""
+    from tests.conftest import compose_params
+
+    params = compose_params(["experiment=tiny"])
+    before = OmegaConf.to_container(params)
+    for section, key in (("labelling", "tool"), ("labelling", "pseudo_labels"), ("evaluation", "cost_axis")):
+        before[section].pop(key)
+    before.pop("annotator")
+    before["train"].pop("pseudo_label_weight")
+    before["pretrain"]["train"].pop("pseudo_label_weight")
+    job = tmp_path / "job"
+    _finish(job, OmegaConf.create(before))
+    assert jobs.finished_job(params, job)
+    for change in (
+        {"annotator": {"_target_": "ippal.labelling.annotators.RandomPixels", "name": "random"}},
+        {"labelling": {"pseudo_labels": {"enabled": True}}},
+        {"train": {"pseudo_label_weight": 0.5}},
+    ):
+        assert not jobs.finished_job(OmegaConf.merge(params, change), job), change
+    old = OmegaConf.create(before)
+    assert jobs.shared_key(params, "pretrain") == jobs.shared_key(old, "pretrain")
+    assert jobs.shared_key(
+        OmegaConf.merge(params, {"pretrain": {"train": {"pseudo_label_weight": 0.5}}}), "pretrain"
+    ) != (jobs.shared_key(old, "pretrain"))

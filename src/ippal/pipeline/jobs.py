@@ -19,6 +19,7 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -36,8 +37,44 @@ SHARED_STAGES = {
 }
 
 
+ADDED_AT_EARLIER_BEHAVIOUR: dict[str, Any] = {
+    "annotator": {"_target_": "ippal.labelling.annotators.DenseAnnotator", "name": "dense"},
+    "labelling.tool": "png",
+    "labelling.pseudo_labels": {
+        "enabled": False,
+        "min_probability": 0.9,
+        "max_score_quantile": 0.2,
+        "fraction": 0.05,
+        "class_balanced": True,
+    },
+    "evaluation.cost_axis": "images",
+    "train.pseudo_label_weight": 1.0,
+    "pretrain.train.pseudo_label_weight": 1.0,
+}
+"""Config keys added (issue 13) after study jobs had finished, with the value under which the code computes
+what it computed before they existed: dense labels, no pseudo labels, PNG labelling, the images axis. Shown
+bit for bit: the default run re-made with them gives the earlier test metrics at every iteration
+(docs/benchmarks.md). A job config that lacks such a key is taken to hold this value, so a study resumed
+with newer code does not run its finished jobs again, and shared stages keep their folders; a key at any
+other value is a different job. Extend this only with the same evidence."""
+
+
+def _set_aside_earlier_behaviour(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` (a plain config) without the :data:`ADDED_AT_EARLIER_BEHAVIOUR` keys that hold that value."""
+    out = json.loads(json.dumps(data))
+    for dotted, value in ADDED_AT_EARLIER_BEHAVIOUR.items():
+        *parents, leaf = dotted.split(".")
+        node = out
+        for name in parents:
+            node = node.get(name) if isinstance(node, dict) else None
+        if isinstance(node, dict) and leaf in node and node[leaf] == value:
+            del node[leaf]
+    return out
+
+
 def shared_key(params: DictConfig, stage: str) -> str:
     parts = {k: OmegaConf.to_container(OmegaConf.select(params, k), resolve=True) for k in SHARED_STAGES[stage]}
+    parts = _set_aside_earlier_behaviour(parts)
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -112,8 +149,9 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
 
     Finished: :data:`JOB_RECORD` and ``metrics/summary.json`` exist and the folder's ``params.yaml``
     equals ``params`` in every section but ``tracking`` (where a job logs does not change its results:
-    a study resumed against a moved MLflow server does not run its finished jobs again). A job killed
-    or failed midway has no record and runs again from its first step.
+    a study resumed against a moved MLflow server does not run its finished jobs again), keys of
+    :data:`ADDED_AT_EARLIER_BEHAVIOUR` at that value counting as absent. A job killed or failed midway
+    has no record and runs again from its first step.
     """
     if not job_complete(job_root):
         return False
@@ -123,7 +161,7 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
         data = OmegaConf.to_container(config, resolve=True)
         assert isinstance(data, dict)
         data.pop("tracking", None)
-        return data
+        return _set_aside_earlier_behaviour(data)
 
     return results_config(OmegaConf.load(stored)) == results_config(params)
 
