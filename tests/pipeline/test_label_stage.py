@@ -41,3 +41,26 @@ def test_mlflow_metrics_give_new_and_cumulative_costs_and_pseudo_accuracy():
     assert metrics["cost/new_pseudo_accuracy"] == pytest.approx(0.75)
     assert "cost/pseudo_accuracy" not in metrics  # no pseudo labels in the set: no accuracy
     assert "cost/clicks" not in metrics and "cost/new_clicks" not in metrics  # dense labels: no clicks
+
+
+def test_predictions_that_do_not_match_the_collected_images_are_refused(tmp_path):
+    """A mission folder whose kept predictions miss an image: a clear error naming the folder, nothing written."""
+    import numpy as np
+
+    from ippal.core.errors import DataError
+    from ippal.mission.predictions import MissionPredictions
+    from ippal.pipeline import label
+    from tests.conftest import compose_params
+    from tests.labelling.labelstudio_toys import make_mission
+    from tests.labelling.test_labelstudio import CLASSES
+
+    collected, _ = make_mission(tmp_path, CLASSES)
+    n, h, w = len(collected) - 1, *collected.image_size
+    zeros = np.zeros((n, h, w), np.float32)
+    MissionPredictions(zeros.astype(np.uint8), zeros, zeros, CLASSES.num_classes, "bald").write_into(
+        tmp_path / "data/missions/mission_00/predictions"
+    )
+    params = compose_params(["experiment=tiny", "tracking.enabled=false", "annotator=uncertainty"])
+    with pytest.raises(DataError, match=r"mission_00/predictions: 2 kept predictions for 3 collected images"):
+        label.run(params, tmp_path, 0)
+    assert not (tmp_path / "data/labelled/labelled_00").exists()

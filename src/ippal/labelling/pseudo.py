@@ -43,8 +43,10 @@ class PseudoLabelConfig:
     max_score_quantile: float | None = 0.2
     """Candidates' map acquisition score must be at most this quantile of the observed cells' scores
     (the fifth the network is least uncertain about); null: no score test. Measured on the default
-    world with BALD maps (benchmarks/pseudo_label_accuracy.py, docs/labelling.md): with
-    ``min_probability`` 0.9, q 0.2 gives 80-88 % correct pseudo labels, q 0.5 72-80 %, none 68-74 %."""
+    world with BALD maps (benchmarks/pseudo_label_accuracy.py, docs/labelling.md), missions 0, 2 and 4
+    with ``min_probability`` 0.9: q 0.2 gives 80-88 % correct pseudo labels, q 0.5 72-80 %, none 68-74 %
+    on the run whose networks were trained with q 0.5; 88-96 %, 78-88 % and 74-88 % on the run with
+    q 0.2, whose later networks are better."""
     fraction: float | None = 0.05
     """Pseudo-labelled pixels per image on average, as a fraction of its pixels; null: every candidate."""
     class_balanced: bool = True

@@ -24,6 +24,7 @@ from omegaconf import DictConfig
 from ippal.config.iterations import mission_name
 from ippal.config.params import section, typed_section
 from ippal.config.targets import instantiate
+from ippal.core.errors import DataError
 from ippal.core.imageset import ImageSet
 from ippal.core.seeding import rng_for
 from ippal.labelling import human, labelstudio
@@ -53,9 +54,8 @@ def build_annotator(params: DictConfig) -> Annotator:
 def requests_for(
     annotator: Annotator, collected: ImageSet, predictions: MissionPredictions | None, seed: int, iteration: int
 ) -> list[Request]:
-    """One request per collected image, each from its own generator (adding an image shifts no other)."""
-    if predictions is not None and len(predictions) != len(collected):
-        raise ValueError(f"{len(predictions)} predictions for {len(collected)} collected images")
+    """One request per collected image, each from its own generator (adding an image shifts no other).
+    ``predictions`` (when given) holds one entry per collected image; :func:`run` checks it."""
     return [
         annotator.request(
             collected.images[k],
@@ -88,7 +88,15 @@ def run(params: DictConfig, root: Path, iteration: int) -> dict:
     ignore = world.classes.ignore_index
     camera = Camera(typed_section(params, "uav.camera", CameraConfig))
     truth = world_labels(collected, world, camera)
-    predictions = MissionPredictions.load(mission_dir / "predictions") if annotator.needs_predictions else None
+    predictions = None
+    if annotator.needs_predictions:
+        predictions = MissionPredictions.load(mission_dir / "predictions")
+        if len(predictions) != len(collected):
+            raise DataError(
+                mission_dir / "predictions",
+                f"{len(predictions)} kept predictions for {len(collected)} collected images in "
+                f"{mission_dir / 'collected'} (expected one per image: re-run mission@{iteration})",
+            )
     requests = requests_for(annotator, collected, predictions, seed, iteration)
     requested = np.stack([r.mask for r in requests]) if len(requests) else np.zeros((0, *collected.image_size), bool)
     if cfg.mode == "oracle":
