@@ -88,6 +88,22 @@ def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_swee
     assert len(list((parallel_sweep / "sweeps" / "shared").glob("pretrain-*"))) == 1, "pre-training shared"
 
 
+def test_a_job_finished_in_another_study_is_copied_not_run(project_root, parallel_sweep):
+    """Another study holding one of the pair's jobs (tracking aside, the same config): copied in seconds."""
+    overrides = ("planner=coverage", "seed=1", "sweep.name=again", "tracking.enabled=false")
+    result = sweep(project_root, parallel_sweep, *overrides)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "the same config finished in" in result.stderr and "copied, not run again" in result.stderr
+    assert "[mission]" not in result.stderr and "mission 0:" not in result.stderr, "nothing ran"
+    source = parallel_sweep / "sweeps" / "pair" / "1-coverage-bald_mc-synthetic-s1"
+    copy = parallel_sweep / "sweeps" / "again" / "0-coverage-bald_mc-synthetic-s1"
+    assert json.loads((copy / "job.json").read_text())["reused_from"] == "pair/1-coverage-bald_mc-synthetic-s1"
+    assert (copy / "metrics/evaluation.json").read_text() == (source / "metrics/evaluation.json").read_text()
+    assert "tracking:\n  enabled: false" in (copy / "params.yaml").read_text(), "the job's own params.yaml"
+    again = sweep(project_root, parallel_sweep, *overrides)
+    assert "finished before with this config" in again.stderr, again.stderr[-3000:]
+
+
 def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
     client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
     experiment = client.get_experiment_by_name("pair")

@@ -134,6 +134,10 @@ class SweepSection:
     """Skip a job whose folder holds its finished results (``job.json`` beside a ``params.yaml`` equal
     to the job's config but ``tracking``): re-running an interrupted sweep runs only the unfinished
     jobs. false runs every job again."""
+    reuse: bool = True
+    """With ``resume``: a job not finished in its own folder but finished with the same config (but
+    ``tracking``) in another folder under the same sweeps root (another study, or another grid position)
+    is copied from there instead of run (:mod:`ippal.pipeline.reuse`). Its MLflow runs stay in that study."""
     exclude: tuple[dict[str, Any], ...] = ()
     """Jobs of the grid not to run: each entry maps config keys (``planner.name``, ``acquisition.name``,
     ``seed``, ...) to a value or a list of values; a job whose config matches every key of one entry is

@@ -15,6 +15,8 @@ with the job's status. After the sweep it writes the comparison report (:mod:`ip
 
 Resuming: the same command again skips every job whose folder holds its finished results
 (:func:`ippal.pipeline.jobs.finished_job`; ``sweep.resume=false`` runs them again), on any launcher.
+A job whose config finished in another study under the same sweeps root is copied from there
+(:mod:`ippal.pipeline.reuse`; ``sweep.reuse=false`` runs it).
 """
 
 from __future__ import annotations
@@ -108,6 +110,7 @@ def _resolve_dir(path: str) -> Path:
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
     from ippal.pipeline.jobs import finished_job, run_job
+    from ippal.pipeline.reuse import copy_job, find_finished
 
     _quiet_mlflow()
     set_levels()  # Hydra configured the handlers (hydra.job_logging in conf/sweep.yaml)
@@ -131,6 +134,8 @@ def main(cfg: DictConfig) -> float:
                 "job %s finished before with this config (job.json): not run again (sweep.resume=false runs it)",
                 job_dir.name,
             )
+        elif cfg.sweep.resume and cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
+            copy_job(source, job_dir, params)
         else:
             run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir))
     except IppalError as exc:

@@ -13,7 +13,9 @@ never from the sweep folders, which stay on the machine that ran them. A record 
 * ``summary``: ``metrics/summary.json``;
 * ``seconds``: the job's own steps (``job.json``; ``job`` is their sum) and the shared stages it
   linked (``tile_dataset`` / ``pretrain`` computed once per configuration in ``sweeps/shared/``,
-  keyed by their folder so that a study counts each once).
+  keyed by their folder so that a study counts each once);
+* ``reused_from`` (only where set): the ``<study>/<job>`` folder a job was copied from because it had the
+  same config (:mod:`ippal.pipeline.reuse`); its seconds are those of that run.
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 """
@@ -87,6 +89,9 @@ class JobRecord:
     """The job's own steps in seconds (shared stages excluded); None where unknown."""
     shared_seconds: dict[str, float] = field(default_factory=dict)
     """Shared stage folder name -> its seconds."""
+    reused_from: str | None = None
+    """``<study>/<job>`` the job was copied from (:mod:`ippal.pipeline.reuse`; its seconds are that run's);
+    None for a job run in its own folder."""
 
     @property
     def seed(self) -> int:
@@ -115,13 +120,16 @@ class JobRecord:
         return all(math.isfinite(x) for x in self.curve("miou", cost)[0])
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "job": self.name,
             "config": self.config,
             "iterations": self.rows,
             "summary": self.summary,
             "seconds": {"job": self.seconds, "shared": self.shared_seconds},
         }
+        if self.reused_from is not None:
+            out["reused_from"] = self.reused_from
+        return out
 
 
 def _hashable(value: Any) -> Any:
@@ -154,7 +162,15 @@ def record_of(job_root: Path) -> JobRecord:
     seconds = round(sum(float(v) for v in steps.values()), 1) if steps else None
     summary_path = job_root / "metrics" / "summary.json"
     summary = read_json(summary_path) if summary_path.is_file() else {}
-    return JobRecord(job_root.name, config, list(evaluation["iterations"]), summary, seconds, _shared(job_root))
+    return JobRecord(
+        job_root.name,
+        config,
+        list(evaluation["iterations"]),
+        summary,
+        seconds,
+        _shared(job_root),
+        record.get("reused_from"),
+    )
 
 
 def _shared(job_root: Path) -> dict[str, float]:
@@ -230,6 +246,7 @@ def load_record(path: Path) -> JobRecord:
         dict(data.get("summary") or {}),
         seconds.get("job"),
         {str(k): float(v) for k, v in (seconds.get("shared") or {}).items() if v is not None},
+        data.get("reused_from"),
     )
 
 

@@ -299,6 +299,7 @@ def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
     for r in records:
         shared.update(r.shared_seconds)
     return {
+        "jobs_reused": sum(r.reused_from is not None for r in records),
         "jobs_timed": len(timed),
         "jobs_total": float(sum(timed)) if timed else None,
         "job_median": float(statistics.median(timed)) if timed else None,
@@ -363,9 +364,15 @@ def markdown(summary: dict[str, Any], title: str) -> str:
             if sec["shared_total"]
             else ""
         )
+        reused = (
+            f" {sec['jobs_reused']} of the jobs were copied from identical jobs of another study (their time is"
+            " that run's)."
+            if sec.get("jobs_reused")
+            else ""
+        )
         lines += [
             f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
-            f"{duration_text(sec['job_median'])} per job{shared}).",
+            f"{duration_text(sec['job_median'])} per job{shared}).{reused}",
             "",
         ]
     else:

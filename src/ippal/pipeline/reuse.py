@@ -1,0 +1,79 @@
+"""Reusing a finished sweep job of the same config from another study instead of running it again.
+
+Studies overlap: the acquisition grid's BALD / random / uniform cells with CMA-ES, MCTS and coverage are
+the planner study's jobs, and the labelling study's dense-label jobs are the planner study's too, config
+for config. A job whose results config (:func:`ippal.pipeline.jobs.finished_job`: every section but
+``tracking``) equals that of a finished job anywhere under the same sweeps root is copied from it (hard
+links where the file system allows, the shared-stage symbolic links as they are), with its own
+``params.yaml`` and a ``job.json`` that names the source. ``job.json`` is written last, so a copy that
+is interrupted leaves an unfinished job that the next run copies (or runs) again.
+
+The copied job's MLflow runs stay in the source study's experiment: the study's report, built from
+the job folders' files, covers it; the MLflow study of the reusing sweep does not.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+from ippal.core.jsonio import read_json, write_json
+from ippal.report.records import JOB_RECORD
+
+logger = logging.getLogger(__name__)
+
+KEPT = (".hydra", "sweep.log")
+"""Files of the reusing job's folder that Hydra wrote for this sweep: kept, never copied over."""
+
+
+def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path) -> Path | None:
+    """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
+    ``job_root``, whose results config equals ``params``; None when there is none."""
+    from ippal.pipeline.jobs import finished_job
+
+    here = job_root.resolve()
+    for record in sorted(sweeps_root.glob(f"*/*/{JOB_RECORD}")):
+        folder = record.parent
+        if folder.resolve() != here and finished_job(params, folder):
+            return folder
+    return None
+
+
+def _link_or_copy(source: str, target: str) -> None:
+    try:
+        os.link(source, target)
+    except OSError:  # another file system, or links not allowed: a copy
+        shutil.copy2(source, target)
+
+
+def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
+    """Make ``job_root`` a finished copy of the job in ``source`` (see the module docstring).
+
+    Whatever an earlier, unfinished attempt left in ``job_root`` (but :data:`KEPT`) is removed first.
+    """
+    job_root.mkdir(parents=True, exist_ok=True)
+    for entry in job_root.iterdir():
+        if entry.name in KEPT:
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
+    for entry in sorted(source.iterdir()):
+        if entry.name in (*KEPT, JOB_RECORD, "params.yaml"):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.copytree(entry, job_root / entry.name, symlinks=True, copy_function=_link_or_copy)
+        elif entry.is_symlink():
+            os.symlink(os.readlink(entry), job_root / entry.name)
+        else:
+            _link_or_copy(str(entry), str(job_root / entry.name))
+    (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    record = read_json(source / JOB_RECORD)
+    record["reused_from"] = f"{source.parent.name}/{source.name}"
+    write_json(job_root / JOB_RECORD, record)
+    logger.info("job %s: the same config finished in %s: copied, not run again", job_root.name, source)
