@@ -8,15 +8,17 @@
 #                                            # acquisition grid and the labelling study, seeds 0-2
 #
 # Order: the jobs that decide C1 and C4 and the mechanism first (planners with controls, part 1; the
-# acquisition grid), the labelling study (dense vs sparse vs pseudo labels, issue 13), then the rest of
-# the planner study, the mapping ablation, the robustness axes.
+# acquisition grid's seeds 0-2), the labelling study (dense vs sparse vs pseudo labels, issue 13), then
+# the acquisition grid's seeds 3-4, the rest of the planner study, the mapping ablation, the robustness
+# axes. Jobs that are the same config in two studies run once (sweep.reuse copies the finished one).
 # Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 world="${1:-synthetic}"
 if [[ "$world" == synthetic ]]; then
-    order=(study_planners_core:study_planners study_acquisition:study_acquisition
+    order=(study_planners_core:study_planners study_acquisition:study_acquisition:seed=0,1,2
            study_labelling:study_labelling
+           study_acquisition:study_acquisition
            study_planners:study_planners study_mapping:study_mapping study_robustness:study_robustness)
     extra=()
 else
@@ -24,10 +26,10 @@ else
            study_labelling:study_labelling)
     extra=("dataset=$world" "seed=0,1,2")
 fi
-for entry in "${order[@]}"; do
-    preset="${entry%%:*}"
-    name="${entry##*:}"
+for entry in "${order[@]}"; do  # preset:study[:override]
+    IFS=: read -r preset name first <<<"$entry"
     args=()
+    [[ -n "$first" ]] && args=("$first")
     if [[ "$world" != synthetic ]]; then
         name="${name}_${world}"
         args=("${extra[@]}" "sweep.name=$name")

@@ -107,4 +107,20 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
             config_name="sweep",
         )
         assert cfg.annotator.name == annotator and cfg.labelling.pseudo_labels.enabled is pseudo
-        assert cfg.evaluation.cost_axis == "pixels" and cfg.evaluation.inference.method == "deterministic"
+        assert cfg.evaluation.inference.method == "deterministic"
+
+
+def test_the_labelling_studys_dense_jobs_are_the_planner_studys_jobs():
+    """So that a labelling sweep beside the planner study copies them (sweep.reuse) instead of running them."""
+    from ippal.pipeline.jobs import results_config
+    from ippal.sweep import experiment_params
+
+    def job(*overrides: str) -> dict:
+        return results_config(experiment_params(compose(list(overrides), CONF, config_name="sweep")))
+
+    for planner in ("cmaes", "coverage"):
+        common = (f"planner={planner}", "seed=2")
+        planner_job = job("experiment=study_planners_core", *common, "acquisition=bald_mc")
+        dense = job("experiment=study_labelling", *common, "annotator=dense", "labelling.pseudo_labels.enabled=false")
+        assert dense == planner_job, planner
+        assert job("experiment=study_labelling", *common, "annotator=random") != planner_job, planner

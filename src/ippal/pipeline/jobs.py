@@ -155,15 +155,17 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
     """
     if not job_complete(job_root):
         return False
-    stored = job_root / "params.yaml"
+    return results_config(OmegaConf.load(job_root / "params.yaml")) == results_config(params)
 
-    def results_config(config: DictConfig) -> dict:
-        data = OmegaConf.to_container(config, resolve=True)
-        assert isinstance(data, dict)
-        data.pop("tracking", None)
-        return _set_aside_earlier_behaviour(data)
 
-    return results_config(OmegaConf.load(stored)) == results_config(params)
+def results_config(config: DictConfig) -> dict:
+    """What a job's results depend on: ``config`` resolved, without ``tracking`` and with the keys of
+    :data:`ADDED_AT_EARLIER_BEHAVIOUR` at that value left out. Two jobs with equal results configs
+    compute the same results (:func:`finished_job`, :mod:`ippal.pipeline.reuse`)."""
+    data = OmegaConf.to_container(config, resolve=True)
+    assert isinstance(data, dict)
+    data.pop("tracking", None)
+    return _set_aside_earlier_behaviour(data)
 
 
 def run_job(
