@@ -4,12 +4,13 @@ Runs the experiment chain ``--runs`` times into fresh folders under ``--out`` an
 hashes (SHA-256) the files the step wrote under ``data/`` and ``metrics/`` (``data/tracking`` and the
 pictures aside: they hold times and MLflow ids). Run k runs its steps in this process (``inprocess``), as
 the stage scripts in a process each, the way DVC runs them (``subprocess``), or alternating (``both``:
-even runs in-process, odd ones as processes). Prints a Markdown table, one row per step: ``=`` where a
-run wrote the same bytes as run 0, else how many files differ and the first of them. The first row
+even runs in-process, odd ones as processes); ``--threads 2 1`` gives run k the k-th thread count of the
+list, cyclically (``OMP_NUM_THREADS``, which every step applies to torch). Prints a Markdown table, one
+row per step: ``=`` where a run wrote the same bytes as run 0, else how many files differ and the first. The first row
 with a difference is the step to look at; the steps after it differ by consequence. Exit status 1 if
 any run differs.
 
-Usage: python benchmarks/determinism.py [--runs 3] [--mode both] [--out DIR] [override ...]
+Usage: python benchmarks/determinism.py [--runs 3] [--mode both] [--threads N ...] [--out DIR] [override ...]
 Default overrides: the tiny chain of the integration tests (two missions, about a minute per run).
 Results: docs/benchmarks.md (determinism).
 """
@@ -85,14 +86,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--mode", choices=("inprocess", "subprocess", "both"), default="both")
+    parser.add_argument("--threads", type=int, nargs="+", default=None, help="OMP_NUM_THREADS per run, cyclic")
     parser.add_argument("--out", type=Path, default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("overrides", nargs="*", default=None)
     args = parser.parse_args()
     params = compose(args.overrides if args.overrides else TINY_CHAIN, ROOT / "conf")
     out = args.out or Path(tempfile.mkdtemp(prefix="ippal-determinism-"))
     modes = [args.mode == "subprocess" or (args.mode == "both" and k % 2 == 1) for k in range(args.runs)]
-    runs = [run_once(params, out / f"run{k}", as_processes) for k, as_processes in enumerate(modes)]
-    header = ["step", *(f"run {k} ({'processes' if p else 'in-process'})" for k, p in enumerate(modes[1:], 1))]
+    threads = [None if args.threads is None else args.threads[k % len(args.threads)] for k in range(args.runs)]
+    runs = []
+    for k, as_processes in enumerate(modes):
+        if threads[k] is not None:
+            os.environ["OMP_NUM_THREADS"] = str(threads[k])
+        runs.append(run_once(params, out / f"run{k}", as_processes))
+    names = [
+        f"run {k} ({'processes' if p else 'in-process'}{'' if t is None else f', {t} threads'})"
+        for k, (p, t) in enumerate(zip(modes, threads, strict=True))
+    ]
+    header = ["step", *names[1:]]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     differ = False
@@ -103,7 +114,7 @@ def main() -> None:
             differ |= bool(changed)
             cells.append("=" if not changed else f"{len(changed)} files differ ({changed[0]})")
         print(f"| {stage} ({len(runs[0][stage])} files) | " + " | ".join(cells) + " |")
-    print(f"\nrun 0 is {'processes' if modes[0] else 'in-process'}; folders in {out}")
+    print(f"\n{names[0]} is the reference; folders in {out}")
     sys.exit(1 if differ else 0)
 
 

@@ -82,6 +82,10 @@ def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_swee
     for job in jobs:
         summary = json.loads((folder / job / "metrics" / "summary.json").read_text())
         assert summary["labelled_images"] > 0
+        # CPU results depend on the thread count; joblib gives each of its 2 workers half of the cores.
+        threads = json.loads((folder / job / "job.json").read_text())["threads"]
+        wanted = os.environ.get("OMP_NUM_THREADS", "")
+        assert threads == (int(wanted) if wanted.isdigit() else max(1, len(os.sched_getaffinity(0)) // 2)), job
     report = (folder / "report.md").read_text()
     assert "coverage / bald_mc" in report and "global_random / bald_mc" in report
     assert (folder / "report.png").stat().st_size > 10_000

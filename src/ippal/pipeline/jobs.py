@@ -195,5 +195,9 @@ def run_job(
         end_experiment(params, job_root, "FAILED")
         raise
     end_experiment(params, job_root, "FINISHED")
-    write_json(job_root / JOB_RECORD, {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped})
+    import torch
+
+    record = {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped}
+    record["threads"] = torch.get_num_threads()  # CPU results are bit-identical only for the same count
+    write_json(job_root / JOB_RECORD, record)
     return seconds
