@@ -146,13 +146,36 @@ def test_mechanism_words_follow_the_controls(data):
     check(cmaes["versus"]["random"], PLANNERS["cmaes", "bald_mc"], PLANNERS["cmaes", "random"])
     check(cmaes["versus"]["uniform"], PLANNERS["cmaes", "bald_mc"], PLANNERS["cmaes", "uniform"])
     assert cmaes["versus"]["random"]["result"] == "overlaps" and cmaes["versus"]["uniform"]["result"] == "above"
-    assert "bald_mc does not beat random: cmaes's win over coverage comes from where cmaes flies" in cmaes["text"]
+    # The win survives the control: cmaes with random in bald_mc's place beats coverage too.
+    (own,) = cmaes["controls_win"]["random"]
+    check(own, PLANNERS["cmaes", "random"], PLANNERS["coverage", "bald_mc"])
+    assert own["result"] == "above"
+    won, won_half = paired(PLANNERS["cmaes", "random"], PLANNERS["coverage", "bald_mc"])
+    assert (
+        "bald_mc does not beat random, and cmaes with random beats coverage as well (with random vs coverage: "
+        f"{won:+.3f} [{won - won_half:+.3f}, {won + won_half:+.3f}] (n=3)): cmaes's win over coverage comes from "
+        "where cmaes flies" in cmaes["text"]
+    )
     mean, half = paired(PLANNERS["cmaes", "bald_mc"], PLANNERS["cmaes", "random"])
     assert f"bald_mc − random: {mean:+.3f} [{mean - half:+.3f}, {mean + half:+.3f}] (n=3)" in cmaes["text"]
     mcts = mechanism["mcts"]
     assert mcts["versus"]["random"]["result"] == mcts["versus"]["uniform"]["result"] == "above"
     assert "bald_mc beats random and uniform: the uncertainty score adds to where mcts flies" in mcts["text"]
     assert "not measured" in mechanism["frontier"]["text"]
+
+
+def test_a_win_the_control_does_not_share_is_not_put_down_to_the_flight():
+    """bald_mc does not beat random, but the planner with random does not beat coverage: the mechanism stays open."""
+    claim = next(c for c in findings.CLAIMS if c.key == "C1")
+    overlaps = {"n": 3, "mean": 0.01, "half": 0.02, "ci95": [-0.01, 0.03]}
+    versus = {"random": {"result": "overlaps", "auc_miou": overlaps}, "uniform": {"result": "not measured"}}
+    own = {"result": "overlaps", "auc_miou": overlaps, "reference": {"planner": "coverage", "acquisition": "bald_mc"}}
+    text = findings._mechanism_words("cmaes", claim, versus, ["cmaes vs coverage"], {"random": [own]})
+    assert "but cmaes with random is not shown to beat coverage (with random vs coverage: +0.010" in text
+    assert "what cmaes's win owes to the uncertainty score is open" in text and "flies" not in text
+    shared = {**own, "result": "above"}
+    text = findings._mechanism_words("cmaes", claim, versus, ["cmaes vs coverage"], {"random": [shared]})
+    assert "cmaes with random beats coverage as well" in text and "comes from where cmaes flies" in text
 
 
 def test_c2_not_supported_when_one_comparison_lies_below_zero(data):
@@ -188,8 +211,13 @@ def test_c4_missing_required_groups_and_its_mechanism_words(data):
     assert c4["verdict"] == "inconclusive" and c4["jobs"] == 12  # wins, but required groups ran no job
     cmaes = {m["planner"]: m for m in c4["mechanism"]}["cmaes"]
     assert cmaes["versus"]["random"]["result"] == "overlaps" and cmaes["versus"]["uniform"]["auc_miou"]["n"] == 0
+    assert [r["reference"]["acquisition"] for r in cmaes["controls_win"]["random"]] == ["entropy", "novelty"]
+    for own, other in zip(cmaes["controls_win"]["random"], ("entropy", "novelty"), strict=True):
+        check(own, ACQUISITION["random"], ACQUISITION[other])
+        assert own["result"] == "above"
+    assert "bald_mc does not beat random, and cmaes with random beats entropy and novelty as well (" in cmaes["text"]
     assert cmaes["text"].endswith(
-        "bald_mc does not beat random: cmaes's win over entropy and novelty says that they do worse than a score "
+        "cmaes's win over entropy and novelty says that they do worse than a score "
         "without uncertainty, not that the Bayesian score helps (uniform not measured)."
     )
 

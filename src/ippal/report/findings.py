@@ -19,7 +19,9 @@ comparison, *not supported* when it lies below 0 for one of them (the claim's di
 *inconclusive* otherwise (an interval across 0, fewer than 2 pairs, a required comparison without
 records), *not measured* when no comparison has a pair. The mechanism lines compare each planner's
 bald_mc with the ``random`` and ``uniform`` acquisition controls of the same study and say in words
-whether the uncertainty score adds anything to where the planner flies.
+whether the uncertainty score adds anything to where the planner flies; a win is put down to the flight
+alone (not to the uncertainty) only where bald_mc does not beat a control *and* the planner with that
+control in its place wins the same comparison too.
 
     python -m ippal.report.findings docs/studies                 # docs/findings.md and docs/findings.json
     python -m ippal.report.study --all docs/studies              # every study report, then the same page
@@ -259,15 +261,53 @@ def mechanism(records: Sequence[JobRecord], claim: Claim, results: Sequence[Mapp
             )
             for c in CONTROLS
         }
-        wins = [r["label"] for r in results if r["treatment"].get("planner") == planner and r["result"] == "above"]
+        won = [r for r in results if r["treatment"].get("planner") == planner and r["result"] == "above"]
+        wins = [r["label"] for r in won]
+        # The control in bald_mc's place against each reference bald_mc beat: does the win survive without
+        # the uncertainty score?
+        without = {
+            c: [
+                compare(
+                    records,
+                    Comparison(
+                        f"{planner} with {c}: {r['label']}",
+                        {**r["treatment"], "acquisition": c},
+                        r["reference"],
+                    ),
+                )
+                for r in won
+            ]
+            for c in CONTROLS
+        }
         out.append(
-            {"planner": planner, "versus": versus, "wins": wins, "text": _mechanism_words(planner, claim, versus, wins)}
+            {
+                "planner": planner,
+                "versus": versus,
+                "wins": wins,
+                "controls_win": without,
+                "text": _mechanism_words(planner, claim, versus, wins, without),
+            }
         )
     return out
 
 
-def _mechanism_words(planner: str, claim: Claim, versus: Mapping[str, Mapping[str, Any]], wins: Sequence[str]) -> str:
-    """One sentence from the numbers: does ``planner``'s bald_mc beat the controls, and what that says of its wins."""
+def _reference_name(reference: Mapping[str, Any], claim: Claim) -> str:
+    """The reference group in words: its acquisition in C4 (the planner is the treatment's), else its planner."""
+    return str(reference["acquisition" if claim.key == "C4" else "planner"])
+
+
+def _mechanism_words(
+    planner: str,
+    claim: Claim,
+    versus: Mapping[str, Mapping[str, Any]],
+    wins: Sequence[str],
+    without: Mapping[str, Sequence[Mapping[str, Any]]],
+) -> str:
+    """One sentence from the numbers: does ``planner``'s bald_mc beat the controls, and what that says of its wins.
+
+    ``without``: per control, the comparisons of ``wins`` with the control in bald_mc's place. A win is put down to
+    where the planner flies only if bald_mc does not beat a control *and* the planner with that control wins too;
+    where the control's own win is not shown, what the win owes to the uncertainty score is left open."""
     measured = {c: v for c, v in versus.items() if v["result"] != "not measured"}
     if not measured:
         return f"{planner}: no {' / '.join(CONTROLS)} jobs of this planner in {claim.study}: not measured."
@@ -280,9 +320,25 @@ def _mechanism_words(planner: str, claim: Claim, versus: Mapping[str, Mapping[st
     if lost:
         words = f"the {' and '.join(lost)} control does better than bald_mc: the uncertainty score hurts {planner} here"
     elif unbeaten and wins:
-        words = f"bald_mc does not beat {' or '.join(unbeaten)}: " + claim.unbeaten.format(
-            planner=planner, reference=claim.reference_text
+        own = {c: list(without.get(c, [])) for c in unbeaten}
+        shown = [c for c in unbeaten if own[c] and all(r["result"] == "above" for r in own[c])]
+        own_text = "; ".join(
+            f"with {c} vs {_reference_name(r['reference'], claim)}: {_diff(r['auc_miou'])}"
+            for c in unbeaten
+            for r in own[c]
         )
+        if shown == unbeaten:
+            words = (
+                f"bald_mc does not beat {' or '.join(unbeaten)}, and {planner} with {' and with '.join(unbeaten)} "
+                f"beats {claim.reference_text} as well ({own_text}): "
+                + claim.unbeaten.format(planner=planner, reference=claim.reference_text)
+            )
+        else:
+            words = (
+                f"bald_mc does not beat {' or '.join(unbeaten)}, but {planner} with "
+                f"{' or '.join(c for c in unbeaten if c not in shown)} is not shown to beat {claim.reference_text} "
+                f"({own_text or 'not measured'}): what {planner}'s win owes to the uncertainty score is open"
+            )
     elif unbeaten:
         words = f"bald_mc does not beat {' or '.join(unbeaten)}: no effect of the uncertainty score itself is shown"
     elif few:
