@@ -1,0 +1,178 @@
+"""How far each study of a sweeps folder is: jobs finished, copied, excluded, unfinished, to run, and time left.
+
+A study runs over several sessions; this reads what is on disk and starts nothing::
+
+    python -m ippal.report.progress sweeps
+
+For each study folder (``sweeps/<study>/``, ``shared`` aside) it expands the grid of the study's last sweep
+(``multirun.yaml``: ``hydra.sweeper.params`` and the command line's overrides, in the order Hydra's basic
+sweeper launches them) and finds each grid point's job folder by its overrides (``.hydra/overrides.yaml``).
+A point is *excluded* when ``sweep.exclude`` matches it (judged from the grid's own values: a group's
+option name is its ``name``), *finished* when its folder holds ``job.json`` (*copied* when that names
+``reused_from``), *unfinished* when its folder exists without (running, or stopped midway), else *to run*.
+The time left is the median seconds of the study's jobs run in their own folder, per planner and
+acquisition where such jobs finished, else over all of them, times the jobs unfinished or to run.
+Jobs a later grid point will copy from another study (``sweep.reuse``) are counted as to run: which
+will be is known only when the job starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import logging
+import statistics
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from omegaconf import OmegaConf
+
+from ippal.core.errors import DataError, IppalError
+from ippal.core.jsonio import read_json
+from ippal.report.records import JOB_RECORD
+
+logger = logging.getLogger("ippal.report.progress")  # not __name__: run as __main__ it would not be under "ippal"
+
+GROUP_NAME_KEYS = {"planner", "acquisition", "annotator", "dataset", "model"}
+"""Config groups whose option is selected by name: ``planner=cmaes`` sets ``planner.name: cmaes``."""
+
+
+def grid(multirun: dict[str, Any]) -> list[dict[str, str]]:
+    """The grid points of a sweep, in launch order: override key -> value (strings as written).
+
+    Like Hydra's basic sweeper: the sweeper's ``params`` first, then the command line's task overrides; a key
+    given twice keeps its first place and its last value; the product varies the last key fastest."""
+    hydra = multirun.get("hydra") or {}
+    entries: dict[str, list[str]] = {}
+    for key, value in ((hydra.get("sweeper") or {}).get("params") or {}).items():
+        entries[str(key)] = [v.strip() for v in str(value).split(",")]
+    for override in (hydra.get("overrides") or {}).get("task") or []:
+        key, _, value = str(override).partition("=")
+        entries[key] = [v.strip() for v in value.split(",")]
+    keys = list(entries)
+    return [dict(zip(keys, values, strict=True)) for values in itertools.product(*entries.values())]
+
+
+def _point_config(point: dict[str, str]) -> Any:
+    cfg = OmegaConf.create({})
+    for key, value in point.items():
+        OmegaConf.update(cfg, f"{key}.name" if key in GROUP_NAME_KEYS else key, yaml.safe_load(value))
+    return cfg
+
+
+def excluded(point: dict[str, str], exclude: Sequence[dict[str, Any]]) -> bool | None:
+    """Whether ``sweep.exclude`` drops the grid point; None when an entry needs a key the grid does not set."""
+    from ippal.sweep import excluded_by
+
+    cfg = _point_config(point)
+    for entry in exclude:
+        if any(OmegaConf.select(cfg, str(k), default=None) is None for k in entry):
+            return None
+    return excluded_by(cfg, OmegaConf.create(list(exclude))) is not None
+
+
+def _folder_key(overrides: Sequence[str]) -> frozenset[str]:
+    return frozenset(str(o) for o in overrides)
+
+
+@dataclass
+class StudyProgress:
+    name: str
+    jobs: int = 0
+    excluded: int = 0
+    unknown: int = 0
+    finished: int = 0
+    copied: int = 0
+    unfinished: int = 0
+    to_run: int = 0
+    seconds: list[float] = field(default_factory=list)
+    seconds_left: float | None = 0.0
+
+
+def study_progress(study: Path) -> StudyProgress:
+    """The state of ``study`` (a folder of job folders and the ``multirun.yaml`` of its last sweep)."""
+    multirun_file = study / "multirun.yaml"
+    if not multirun_file.is_file():
+        raise DataError(multirun_file, "not found: not a sweep folder (run `python -m ippal.sweep -m ...` first)")
+    multirun = yaml.safe_load(multirun_file.read_text())
+    exclude = list((multirun.get("sweep") or {}).get("exclude") or [])
+    folders: dict[frozenset[str], Path] = {}
+    for overrides_file in study.glob("*/.hydra/overrides.yaml"):
+        folders[_folder_key(yaml.safe_load(overrides_file.read_text()) or [])] = overrides_file.parent.parent
+    out = StudyProgress(study.name)
+    by_group: dict[tuple[str, str], list[float]] = {}
+    waiting: list[tuple[str, str]] = []
+    for point in grid(multirun):
+        out.jobs += 1
+        folder = folders.get(_folder_key(f"{k}={v}" for k, v in point.items()))
+        is_excluded = excluded(point, exclude)
+        group = (point.get("planner", ""), point.get("acquisition", ""))
+        if is_excluded:
+            out.excluded += 1
+        elif folder is not None and (folder / JOB_RECORD).is_file():
+            out.finished += 1
+            record = read_json(folder / JOB_RECORD)
+            if record.get("reused_from"):
+                out.copied += 1
+            elif record.get("seconds"):
+                seconds = float(sum(record["seconds"].values()))
+                out.seconds.append(seconds)
+                by_group.setdefault(group, []).append(seconds)
+        else:
+            out.unknown += is_excluded is None
+            if folder is not None:
+                out.unfinished += 1
+            else:
+                out.to_run += 1
+            waiting.append(group)
+    if waiting and not out.seconds:
+        out.seconds_left = None
+    else:
+        overall = statistics.median(out.seconds) if out.seconds else 0.0
+        out.seconds_left = sum(statistics.median(by_group[g]) if g in by_group else overall for g in waiting)
+    return out
+
+
+def _hours(seconds: float | None) -> str:
+    return "unknown (no job timed yet)" if seconds is None else f"{seconds / 3600:.1f}"
+
+
+def table(rows: Sequence[StudyProgress]) -> str:
+    """The Markdown table :func:`main` prints."""
+    lines = [
+        "| study | grid | excluded | finished (copied) | unfinished | to run | median job (min) | hours left |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        median = f"{statistics.median(r.seconds) / 60:.1f}" if r.seconds else "—"
+        unknown = f" ({r.unknown} maybe excluded)" if r.unknown else ""
+        lines.append(
+            f"| {r.name} | {r.jobs} | {r.excluded} | {r.finished} ({r.copied}) | {r.unfinished} | "
+            f"{r.to_run}{unknown} | {median} | {_hours(r.seconds_left)} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    from ippal.core.logs import configure_logging
+
+    configure_logging()
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("sweeps", type=Path, nargs="?", default=Path("sweeps"), help="the sweeps folder")
+    args = parser.parse_args(argv)
+    try:
+        studies = sorted(p for p in args.sweeps.iterdir() if p.is_dir() and (p / "multirun.yaml").is_file())
+        if not studies:
+            raise DataError(args.sweeps, "holds no study folder (sweeps/<study>/multirun.yaml)")
+        logger.info("%s", table([study_progress(s) for s in studies]))
+    except (IppalError, OSError) as exc:
+        logger.error("error: %s", exc)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""Study progress from the sweep folders: the grid as Hydra launches it, each point's state, the time left."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ippal.core.errors import DataError
+from ippal.report.progress import grid, main, study_progress
+
+MULTIRUN = {
+    "hydra": {
+        "sweeper": {"params": {"seed": "0,1", "planner": "coverage,cmaes"}},
+        "overrides": {"task": ["experiment=study_x", "acquisition=bald_mc,random", "seed=0,1,2"]},
+    },
+    "sweep": {"name": "study_x", "exclude": [{"planner.name": "coverage", "acquisition.name": ["random"]}]},
+}
+
+
+def job(study: Path, n: int, point: dict, seconds: float | None = None, reused: str | None = None) -> Path:
+    folder = study / f"{n}-{point['planner']}-{point['acquisition']}-s{point['seed']}"
+    (folder / ".hydra").mkdir(parents=True)
+    overrides = [f"{k}={v}" for k, v in point.items()]
+    (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides[::-1]))  # order does not matter
+    if seconds is not None:
+        record = {"seconds": {"mission@0": seconds / 2, "retrain@0": seconds / 2}}
+        if reused:
+            record["reused_from"] = reused
+        (folder / "job.json").write_text(json.dumps(record))
+    return folder
+
+
+def test_the_grid_is_hydras_launch_order():
+    points = grid(MULTIRUN)
+    assert len(points) == 3 * 2 * 2  # seed=0,1,2 from the command line replaces the preset's 0,1 in its place
+    assert list(points[0]) == ["seed", "planner", "experiment", "acquisition"]
+    assert [(p["seed"], p["planner"], p["acquisition"]) for p in points[:4]] == [
+        ("0", "coverage", "bald_mc"),
+        ("0", "coverage", "random"),
+        ("0", "cmaes", "bald_mc"),
+        ("0", "cmaes", "random"),
+    ]
+    assert {p["experiment"] for p in points} == {"study_x"}
+
+
+def test_states_and_the_time_left_per_group(tmp_path, caplog):
+    study = tmp_path / "sweeps" / "study_x"
+    study.mkdir(parents=True)
+    (study / "multirun.yaml").write_text(yaml.safe_dump(MULTIRUN))
+    points = grid(MULTIRUN)
+    job(study, 0, points[0], seconds=600)  # coverage bald_mc s0
+    job(study, 1, points[1])  # excluded (coverage random): its folder has no job.json, and never will
+    job(study, 2, points[2], seconds=300)  # cmaes bald_mc s0
+    job(study, 3, points[3], seconds=900, reused="study_y/3-cmaes-random-s0")  # copied: not timed here
+    job(study, 4, points[4])  # coverage bald_mc s1: started, not finished
+    progress = study_progress(study)
+    assert (progress.jobs, progress.excluded, progress.finished, progress.copied) == (12, 3, 3, 1)
+    assert (progress.unfinished, progress.to_run, progress.unknown) == (1, 5, 0)
+    # waiting: coverage/bald_mc s1, s2 (600 s each), cmaes/bald_mc s1, s2 (300 s), cmaes/random s1, s2 (no
+    # timed job of its own group: the median of all timed jobs, 450 s)
+    assert progress.seconds_left == pytest.approx(2 * 600 + 2 * 300 + 2 * 450)
+    with caplog.at_level("INFO", logger="ippal.report.progress"):
+        main([str(tmp_path / "sweeps")])
+    assert "| study_x | 12 | 3 | 3 (1) | 1 | 5 | 7.5 | 0.8 |" in caplog.text
+
+
+def test_a_folder_without_studies_is_a_clear_error(tmp_path, caplog):
+    with pytest.raises(SystemExit) as stop:
+        main([str(tmp_path)])
+    assert stop.value.code == 2 and "holds no study folder" in caplog.text
+    with pytest.raises(DataError, match="multirun.yaml: not found"):
+        study_progress(tmp_path)
