@@ -153,8 +153,8 @@ def test_mechanism_words_follow_the_controls(data):
     won, won_half = paired(PLANNERS["cmaes", "random"], PLANNERS["coverage", "bald_mc"])
     assert (
         "bald_mc does not beat random, and cmaes with random beats coverage as well (with random vs coverage: "
-        f"{won:+.3f} [{won - won_half:+.3f}, {won + won_half:+.3f}] (n=3)): cmaes's win over coverage comes from "
-        "where cmaes flies" in cmaes["text"]
+        f"{won:+.3f} [{won - won_half:+.3f}, {won + won_half:+.3f}] (n=3)): cmaes's win over coverage does not need "
+        "the uncertainty score: it comes from where cmaes flies" in cmaes["text"]
     )
     mean, half = paired(PLANNERS["cmaes", "bald_mc"], PLANNERS["cmaes", "random"])
     assert f"bald_mc − random: {mean:+.3f} [{mean - half:+.3f}, {mean + half:+.3f}] (n=3)" in cmaes["text"]

@@ -65,8 +65,8 @@ CONTROLS = ("random", "uniform")
 """The acquisition controls: a score without uncertainty (seeded noise; a constant)."""
 
 FLIES = (
-    "{planner}'s win over {reference} comes from where {planner} flies (spread, T and the prior), "
-    "not from the uncertainty"
+    "{planner}'s win over {reference} does not need the uncertainty score: it comes from where {planner} flies "
+    "(spread, T and the prior)"
 )
 """What a planner's win means when its bald_mc does not beat a control (C1, C3)."""
 
