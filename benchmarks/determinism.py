@@ -5,12 +5,14 @@ hashes (SHA-256) the files the step wrote under ``data/`` and ``metrics/`` (``da
 pictures aside: they hold times and MLflow ids). Run k runs its steps in this process (``inprocess``), as
 the stage scripts in a process each, the way DVC runs them (``subprocess``), or alternating (``both``:
 even runs in-process, odd ones as processes); ``--threads 2 1`` gives run k the k-th thread count of the
-list, cyclically (``OMP_NUM_THREADS``, which every step applies to torch). Prints a Markdown table, one
-row per step: ``=`` where a run wrote the same bytes as run 0, else how many files differ and the first. The first row
-with a difference is the step to look at; the steps after it differ by consequence. Exit status 1 if
-any run differs.
+list, cyclically (``OMP_NUM_THREADS``, which every step applies to torch); ``--tracking processes`` logs
+the runs made of processes to MLflow, as the integration test's DVC run does. Prints a Markdown table,
+one row per step: ``=`` where a run wrote the same bytes as run 0, else how many files differ and the
+first. The first row with a difference is the step to look at; the steps after it differ by consequence.
+Exit status 1 if any run differs.
 
-Usage: python benchmarks/determinism.py [--runs 3] [--mode both] [--threads N ...] [--out DIR] [override ...]
+Usage: python benchmarks/determinism.py [--runs 3] [--mode both] [--threads N ...] [--tracking off|on|processes]
+       [--out DIR] [override ...]
 Default overrides: the tiny chain of the integration tests (two missions, about a minute per run).
 Results: docs/benchmarks.md (determinism).
 """
@@ -87,21 +89,33 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--mode", choices=("inprocess", "subprocess", "both"), default="both")
     parser.add_argument("--threads", type=int, nargs="+", default=None, help="OMP_NUM_THREADS per run, cyclic")
+    parser.add_argument(
+        "--tracking",
+        choices=("off", "on", "processes"),
+        default="off",
+        help="MLflow (SQLite in the run's folder) in no run, every run, or the runs made of processes",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for the runs (default: a temporary one)")
     parser.add_argument("overrides", nargs="*", default=None)
     args = parser.parse_args()
-    params = compose(args.overrides if args.overrides else TINY_CHAIN, ROOT / "conf")
+    overrides = args.overrides if args.overrides else TINY_CHAIN
     out = args.out or Path(tempfile.mkdtemp(prefix="ippal-determinism-"))
     modes = [args.mode == "subprocess" or (args.mode == "both" and k % 2 == 1) for k in range(args.runs)]
+    tracked = [args.tracking == "on" or (args.tracking == "processes" and p) for p in modes]
     threads = [None if args.threads is None else args.threads[k % len(args.threads)] for k in range(args.runs)]
     runs = []
     for k, as_processes in enumerate(modes):
         if threads[k] is not None:
             os.environ["OMP_NUM_THREADS"] = str(threads[k])
+        tracking = [f"tracking.enabled={tracked[k]}"]
+        if tracked[k]:
+            tracking += [f"tracking.uri=sqlite:///{out / f'run{k}' / 'mlflow.db'}", "tracking.experiment=determinism"]
+        params = compose([*overrides, *tracking], ROOT / "conf")
         runs.append(run_once(params, out / f"run{k}", as_processes))
     names = [
-        f"run {k} ({'processes' if p else 'in-process'}{'' if t is None else f', {t} threads'})"
-        for k, (p, t) in enumerate(zip(modes, threads, strict=True))
+        f"run {k} ({'processes' if p else 'in-process'}{'' if t is None else f', {t} threads'}"
+        f"{', MLflow' if m else ''})"
+        for k, (p, t, m) in enumerate(zip(modes, threads, tracked, strict=True))
     ]
     header = ["step", *names[1:]]
     print("| " + " | ".join(header) + " |")
