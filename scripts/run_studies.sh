@@ -9,8 +9,9 @@
 #                                            # acquisition grid and the labelling study, seeds 0-2
 #
 # Order: what decides C1 and C4, the mechanism and issue 13's targets first, on both worlds: the planner
-# study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study
-# (dense vs sparse vs pseudo labels), synthetic, then the same on dubai; then, synthetic only, the
+# study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study's
+# part 1 (dense vs random vs uncertainty pixels, with and without pseudo labels), synthetic, then the same
+# on dubai; the labelling study's part 2 (impurity, superpixels) on both; then, synthetic only, the
 # acquisition grid's seeds 3-4, the rest of the planner study, the mapping ablation, the robustness axes.
 # Jobs that are the same config in two studies run once (sweep.reuse copies the finished one).
 # Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
@@ -18,12 +19,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
 decisive=(study_planners_core:study_planners study_acquisition:study_acquisition:seed=0,1,2
-          study_labelling:study_labelling)
+          study_labelling_core:study_labelling)
 rest=(study_acquisition:study_acquisition study_planners:study_planners study_mapping:study_mapping
       study_robustness:study_robustness)
 queue=()  # world:preset:study[:override]
 for entry in "${decisive[@]}"; do queue+=("synthetic:$entry"); done
 for entry in "${decisive[@]}"; do queue+=("dubai:$entry"); done
+queue+=("synthetic:study_labelling:study_labelling" "dubai:study_labelling:study_labelling")
 for entry in "${rest[@]}"; do queue+=("synthetic:$entry"); done
 for item in "${queue[@]}"; do
     IFS=: read -r world preset name first <<<"$item"

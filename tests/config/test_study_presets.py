@@ -89,16 +89,25 @@ def test_mapping_and_robustness_grids_compose(preset, count):
 
 
 def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels_but_dense():
-    grid = jobs("study_labelling")
-    assert len(grid) == stated_count("study_labelling") == 54
+    core, rest = jobs("study_labelling_core"), jobs("study_labelling")
+    assert len(core) == stated_count("study_labelling_core") == 30
+    assert len(rest) == stated_count("study_labelling") == 24
+    assert {j["annotator.name"] for j in core} == {"dense", "random", "uncertainty"}, "the targets' groups first"
+
+    def point(j: dict) -> tuple:
+        return j["annotator.name"], j["labelling.pseudo_labels.enabled"], j["planner.name"], j["seed"]
+
+    assert not {point(j) for j in core} & {point(j) for j in rest}, "part 2 repeats no job of part 1"
+    grid = core + rest
     settings = {(j["annotator.name"], j["labelling.pseudo_labels.enabled"]) for j in grid}
     sparse = ("random", "uncertainty", "impurity", "superpixels")
     assert settings == {("dense", False), *((a, p) for a in sparse for p in (False, True))}
     assert {j["planner.name"] for j in grid} == {"cmaes", "coverage"} and {j["seed"] for j in grid} == {0, 1, 2}
     for annotator, pseudo in sorted(settings):  # each setting composes as the sweep composes it
+        preset = "study_labelling_core" if annotator in ("dense", "random", "uncertainty") else "study_labelling"
         cfg = compose(
             [
-                "experiment=study_labelling",
+                f"experiment={preset}",
                 "planner=cmaes",
                 f"annotator={annotator}",
                 f"labelling.pseudo_labels.enabled={pseudo}",
@@ -107,7 +116,7 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
             config_name="sweep",
         )
         assert cfg.annotator.name == annotator and cfg.labelling.pseudo_labels.enabled is pseudo
-        assert cfg.evaluation.inference.method == "deterministic"
+        assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == "study_labelling"
 
 
 def test_the_labelling_studys_dense_jobs_are_the_planner_studys_jobs():
@@ -121,6 +130,7 @@ def test_the_labelling_studys_dense_jobs_are_the_planner_studys_jobs():
     for planner in ("cmaes", "coverage"):
         common = (f"planner={planner}", "seed=2")
         planner_job = job("experiment=study_planners_core", *common, "acquisition=bald_mc")
-        dense = job("experiment=study_labelling", *common, "annotator=dense", "labelling.pseudo_labels.enabled=false")
+        labelling = "experiment=study_labelling_core"
+        dense = job(labelling, *common, "annotator=dense", "labelling.pseudo_labels.enabled=false")
         assert dense == planner_job, planner
-        assert job("experiment=study_labelling", *common, "annotator=random") != planner_job, planner
+        assert job(labelling, *common, "annotator=random") != planner_job, planner

@@ -1,9 +1,10 @@
 """Issue 13's targets per world, judged from the labelling study's committed records.
 
-Source: ``docs/studies/study_labelling`` (``study_labelling_<world>`` for another world), the preset
-``conf/experiment/study_labelling.yaml``: the planners CMA-ES and coverage, each with dense labels
-and with the sparse annotators (``random``, ``uncertainty``, ``impurity``, ``superpixels``), these with
-and without pseudo labels. Pairs: the same seed, planner, world and every other identifying factor
+Source: ``docs/studies/study_labelling`` (``study_labelling_<world>`` for another world), the presets
+``conf/experiment/study_labelling_core.yaml`` and ``study_labelling.yaml`` (one sweep folder): the
+planners CMA-ES and coverage, each with dense labels and with the sparse annotators (``random``,
+``uncertainty``, ``impurity``, ``superpixels``), these with and without pseudo labels. Pairs: the same
+seed, planner, world and every other identifying factor
 (:func:`ippal.report.findings.pairs_of`).
 
 * **T1, sparse + pseudo labels reach >= 95 % of dense with <= 1 % of its pixels.** Per planner and
@@ -30,6 +31,8 @@ from ippal.report.records import JobRecord
 from ippal.report.stats import t_interval
 
 STUDY = "study_labelling"
+PRESETS = ("study_labelling_core", "study_labelling")
+"""The presets whose sweeps (one folder, ``sweeps/study_labelling``) make the study, decisive part first."""
 PLANNERS = ("cmaes", "coverage")
 SPARSE = ("random", "uncertainty", "impurity", "superpixels")
 MIOU_SHARE = 0.95
@@ -118,7 +121,7 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
             f"No records in {name} yet. They come from:",
             "",
             "```bash",
-            f"python -m ippal.sweep -m experiment={STUDY}{extra}",
+            *(f"python -m ippal.sweep -m experiment={preset}{extra}" for preset in PRESETS),
             f"python -m ippal.report.study --collect sweeps/{name} docs/studies/{name}",
             "```",
             "",
