@@ -94,7 +94,7 @@ def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_swee
 
 def test_a_job_finished_in_another_study_is_copied_not_run(project_root, parallel_sweep):
     """Another study holding one of the pair's jobs (tracking aside, the same config): copied in seconds."""
-    overrides = ("planner=coverage", "seed=1", "sweep.name=again", "tracking.enabled=false")
+    overrides = ("planner=coverage", "seed=1", "sweep.name=again")
     result = sweep(project_root, parallel_sweep, *overrides)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "the same config finished in" in result.stderr and "copied, not run again" in result.stderr
@@ -103,7 +103,22 @@ def test_a_job_finished_in_another_study_is_copied_not_run(project_root, paralle
     copy = parallel_sweep / "sweeps" / "again" / "0-coverage-bald_mc-synthetic-s1"
     assert json.loads((copy / "job.json").read_text())["reused_from"] == "pair/1-coverage-bald_mc-synthetic-s1"
     assert (copy / "metrics/evaluation.json").read_text() == (source / "metrics/evaluation.json").read_text()
-    assert "tracking:\n  enabled: false" in (copy / "params.yaml").read_text(), "the job's own params.yaml"
+    assert "experiment: again" in (copy / "params.yaml").read_text(), "the job's own params.yaml"
+    # Its own parent run in the new study's MLflow experiment, with the copied results.
+    client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("again").experiment_id])
+    (parent,) = [r for r in runs if r.data.tags.get("ippal.step") == "experiment"]
+    assert (
+        parent.info.status == "FINISHED"
+        and parent.data.tags["ippal.reused_from"] == source.parent.name + "/" + source.name
+    )
+    summary = json.loads((source / "metrics/summary.json").read_text())
+    assert parent.data.metrics["final/miou"] == pytest.approx(summary["final"]["miou"])
+    rows = json.loads((source / "metrics/evaluation.json").read_text())["iterations"]
+    history = client.get_metric_history(parent.info.run_id, "test/miou")
+    assert len(history) == len(rows)
+    assert {m.step: m.value for m in history} == {r["labelled_images"]: pytest.approx(r["miou"]) for r in rows}
+    assert {r.data.tags.get("ippal.step") for r in runs if r.data.tags.get("mlflow.parentRunId")} == {"copied"}
     again = sweep(project_root, parallel_sweep, *overrides)
     assert "finished before with this config" in again.stderr, again.stderr[-3000:]
 

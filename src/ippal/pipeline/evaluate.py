@@ -132,7 +132,7 @@ def run(params: DictConfig, root: Path) -> dict:
     )
     with tracked_step(params, root, "evaluate", tracker=tracker) as (tracker, run_handle):
         if tracker is not None and run_handle is not None:
-            _log_results(tracker, run_handle, rows, summary, layout, num_missions, by_pixels=cfg.cost_axis == "pixels")
+            log_results(tracker, run_handle, rows, summary, layout, num_missions, by_pixels=cfg.cost_axis == "pixels")
     if tracker is not None:
         tracker.end_parent("FINISHED")
         logger.info("MLflow: parent run %s, in `mlflow ui`: %s", tracker.parent_id, tracker.link())
@@ -197,7 +197,7 @@ COST_METRICS = (("human_pixels", "labelled_pixels"), ("pseudo_pixels", "pseudo_p
 """MLflow ``cost/<name>`` -> the evaluation row key (None: the same name)."""
 
 
-def _log_results(
+def log_results(
     tracker: Tracker,
     run_handle: RunHandle,
     rows: list[dict],
@@ -206,7 +206,8 @@ def _log_results(
     num_missions: int,
     by_pixels: bool = False,
 ) -> None:
-    """The test metrics into the evaluate run and the parent (without repeating points it has).
+    """The test metrics into the evaluate run and the parent (without repeating points it has); also used
+    for a job copied from another study (:mod:`ippal.pipeline.reuse`), with ``run_handle`` its ``copied`` run.
 
     Per row at step = labelled images: ``test/...`` and the recorded label cost (``cost/...``); with
     ``by_pixels`` also ``test_by_pixels/...`` at step = human pixels.

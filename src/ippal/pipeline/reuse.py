@@ -8,8 +8,10 @@ links where the file system allows, the shared-stage symbolic links as they are)
 ``params.yaml`` and a ``job.json`` that names the source. ``job.json`` is written last, so a copy that
 is interrupted leaves an unfinished job that the next run copies (or runs) again.
 
-The copied job's MLflow runs stay in the source study's experiment: the study's report, built from
-the job folders' files, covers it; the MLflow study of the reusing sweep does not.
+In MLflow the copied job gets a parent run of its own in the reusing study's experiment, with the
+config's parameters and the copied results (test curves, final values, AUC, pictures) under a ``copied``
+child run and the tag ``ippal.reused_from``; the per-step runs (missions, training curves) stay in the
+source study's experiment.
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ from ippal.core.jsonio import read_json, write_json
 from ippal.report.records import JOB_RECORD
 
 logger = logging.getLogger(__name__)
+
+REUSED_TAG = "ippal.reused_from"
+"""MLflow tag of a copied job's parent run: the ``<study>/<job>`` folder it was copied from."""
 
 KEPT = (".hydra", "sweep.log")
 """Files of the reusing job's folder that Hydra wrote for this sweep: kept, never copied over."""
@@ -75,5 +80,29 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
     record = read_json(source / JOB_RECORD)
     record["reused_from"] = f"{source.parent.name}/{source.name}"
+    log_copy(params, job_root, record["reused_from"])
     write_json(job_root / JOB_RECORD, record)
     logger.info("job %s: the same config finished in %s: copied, not run again", job_root.name, source)
+
+
+def log_copy(params: DictConfig, job_root: Path, reused_from: str) -> None:
+    """Give the copied job a parent run in this study's MLflow experiment (no-op with tracking off): the
+    config's parameters, a ``copied`` child run, and the results of ``job_root/metrics`` as ``evaluate``
+    logs them (test curves, final values, AUC, pictures), tagged ``ippal.reused_from``; FINISHED."""
+    from ippal.config.params import section, typed_section
+    from ippal.pipeline.evaluate import log_results
+    from ippal.pipeline.evaluation_config import EvaluationConfig
+    from ippal.pipeline.layout import Layout
+    from ippal.tracking.runs import tracker_for
+
+    tracker = tracker_for(params, job_root)
+    if tracker is None:
+        return
+    layout = Layout(job_root)
+    rows = read_json(layout.metrics / "evaluation.json")["iterations"]
+    summary = read_json(layout.metrics / "summary.json")
+    by_pixels = typed_section(params, "evaluation", EvaluationConfig, required=False).cost_axis == "pixels"
+    with tracker.step("copied", {"reused_from": reused_from}) as handle:
+        log_results(tracker, handle, rows, summary, layout, int(section(params, "num_missions")), by_pixels)
+    tracker.client.set_tag(tracker.parent_id, REUSED_TAG, reused_from)
+    tracker.end_parent("FINISHED")
