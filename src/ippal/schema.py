@@ -137,7 +137,8 @@ class SweepSection:
     reuse: bool = True
     """With ``resume``: a job not finished in its own folder but finished with the same config (but
     ``tracking``) in another folder under the same sweeps root (another study, or another grid position)
-    is copied from there instead of run (:mod:`ippal.pipeline.reuse`). Its MLflow runs stay in that study."""
+    is copied from there instead of run (:mod:`ippal.pipeline.reuse`), with a parent run of its own in this
+    study's MLflow experiment holding the copied results."""
     exclude: tuple[dict[str, Any], ...] = ()
     """Jobs of the grid not to run: each entry maps config keys (``planner.name``, ``acquisition.name``,
     ``seed``, ...) to a value or a list of values; a job whose config matches every key of one entry is
