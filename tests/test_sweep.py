@@ -93,34 +93,47 @@ def test_parallel_jobs_each_get_a_folder_and_the_report_is_written(parallel_swee
 
 
 def test_a_job_finished_in_another_study_is_copied_not_run(project_root, parallel_sweep):
-    """Another study holding one of the pair's jobs (tracking aside, the same config): copied in seconds."""
-    overrides = ("planner=coverage", "seed=1", "sweep.name=again")
-    result = sweep(project_root, parallel_sweep, *overrides)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "the same config finished in" in result.stderr and "copied, not run again" in result.stderr
-    assert "[mission]" not in result.stderr and "mission 0:" not in result.stderr, "nothing ran"
+    """Another study holding two of the pair's jobs (tracking aside, the same config): copied in seconds, each
+    with a parent run of its own in the new study's MLflow experiment, also a copy made with tracking off."""
+    first = sweep(
+        project_root, parallel_sweep, "planner=coverage", "seed=1", "sweep.name=again", "tracking.enabled=false"
+    )
+    assert first.returncode == 0, first.stderr[-3000:]
+    assert "the same config finished in" in first.stderr and "copied, not run again" in first.stderr
+    assert "[mission]" not in first.stderr and "mission 0:" not in first.stderr, "nothing ran"
     source = parallel_sweep / "sweeps" / "pair" / "1-coverage-bald_mc-synthetic-s1"
     copy = parallel_sweep / "sweeps" / "again" / "0-coverage-bald_mc-synthetic-s1"
     assert json.loads((copy / "job.json").read_text())["reused_from"] == "pair/1-coverage-bald_mc-synthetic-s1"
     assert (copy / "metrics/evaluation.json").read_text() == (source / "metrics/evaluation.json").read_text()
-    assert "experiment: again" in (copy / "params.yaml").read_text(), "the job's own params.yaml"
-    # Its own parent run in the new study's MLflow experiment, with the copied results.
+    assert "tracking:\n  enabled: false" in (copy / "params.yaml").read_text(), "the job's own params.yaml"
+    # Tracking on: seed 1 finished before (its MLflow parent is made now), seed 0 is copied and logged.
+    overrides = ("planner=coverage", "seed=1,0", "sweep.name=again")
+    second = sweep(project_root, parallel_sweep, *overrides)
+    assert "finished before with this config" in second.stderr and "copied, not run again" in second.stderr
     client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
-    runs = client.search_runs([client.get_experiment_by_name("again").experiment_id])
-    (parent,) = [r for r in runs if r.data.tags.get("ippal.step") == "experiment"]
-    assert (
-        parent.info.status == "FINISHED"
-        and parent.data.tags["ippal.reused_from"] == source.parent.name + "/" + source.name
-    )
-    summary = json.loads((source / "metrics/summary.json").read_text())
-    assert parent.data.metrics["final/miou"] == pytest.approx(summary["final"]["miou"])
-    rows = json.loads((source / "metrics/evaluation.json").read_text())["iterations"]
-    history = client.get_metric_history(parent.info.run_id, "test/miou")
-    assert len(history) == len(rows)
-    assert {m.step: m.value for m in history} == {r["labelled_images"]: pytest.approx(r["miou"]) for r in rows}
-    assert {r.data.tags.get("ippal.step") for r in runs if r.data.tags.get("mlflow.parentRunId")} == {"copied"}
-    again = sweep(project_root, parallel_sweep, *overrides)
-    assert "finished before with this config" in again.stderr, again.stderr[-3000:]
+    experiment = client.get_experiment_by_name("again").experiment_id
+
+    def parents() -> dict[str, object]:
+        runs = client.search_runs([experiment])
+        children = [r for r in runs if r.data.tags.get("mlflow.parentRunId")]
+        assert {r.data.tags.get("ippal.step") for r in children} == {"copied"}
+        assert len(children) == 2, "one copied run per copied job, however often the sweep runs"
+        return {r.data.tags["ippal.reused_from"]: r for r in runs if r.data.tags.get("ippal.step") == "experiment"}
+
+    logged = parents()
+    assert set(logged) == {"pair/0-coverage-bald_mc-synthetic-s0", "pair/1-coverage-bald_mc-synthetic-s1"}
+    for name, parent in logged.items():
+        folder = parallel_sweep / "sweeps" / name
+        summary = json.loads((folder / "metrics/summary.json").read_text())
+        assert parent.info.status == "FINISHED"
+        assert parent.data.metrics["final/miou"] == pytest.approx(summary["final"]["miou"])
+        rows = json.loads((folder / "metrics/evaluation.json").read_text())["iterations"]
+        history = client.get_metric_history(parent.info.run_id, "test/miou")
+        assert {m.step: m.value for m in history} == {r["labelled_images"]: pytest.approx(r["miou"]) for r in rows}
+        assert len(history) == len(rows)
+    third = sweep(project_root, parallel_sweep, *overrides)
+    assert third.stderr.count("finished before with this config") == 2, third.stderr[-3000:]
+    parents()
 
 
 def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):

@@ -110,7 +110,7 @@ def _resolve_dir(path: str) -> Path:
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
     from ippal.pipeline.jobs import finished_job, run_job
-    from ippal.pipeline.reuse import copy_job, find_finished
+    from ippal.pipeline.reuse import copy_job, find_finished, log_copy_if_copied
 
     _quiet_mlflow()
     set_levels()  # Hydra configured the handlers (hydra.job_logging in conf/sweep.yaml)
@@ -134,6 +134,7 @@ def main(cfg: DictConfig) -> float:
                 "job %s finished before with this config (job.json): not run again (sweep.resume=false runs it)",
                 job_dir.name,
             )
+            log_copy_if_copied(params, job_dir)
         elif cfg.sweep.resume and cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
             copy_job(source, job_dir, params)
         else:

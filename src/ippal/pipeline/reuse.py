@@ -88,7 +88,8 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
 def log_copy(params: DictConfig, job_root: Path, reused_from: str) -> None:
     """Give the copied job a parent run in this study's MLflow experiment (no-op with tracking off): the
     config's parameters, a ``copied`` child run, and the results of ``job_root/metrics`` as ``evaluate``
-    logs them (test curves, final values, AUC, pictures), tagged ``ippal.reused_from``; FINISHED."""
+    logs them (test curves, final values, AUC, pictures), tagged ``ippal.reused_from``; FINISHED. Once: a
+    parent run that has the tag is left as it is (:func:`log_copy_if_copied` calls it for finished jobs)."""
     from ippal.config.params import section, typed_section
     from ippal.pipeline.evaluate import log_results
     from ippal.pipeline.evaluation_config import EvaluationConfig
@@ -96,8 +97,8 @@ def log_copy(params: DictConfig, job_root: Path, reused_from: str) -> None:
     from ippal.tracking.runs import tracker_for
 
     tracker = tracker_for(params, job_root)
-    if tracker is None:
-        return
+    if tracker is None or tracker.client.get_run(tracker.parent_id).data.tags.get(REUSED_TAG):
+        return  # tracking off, or logged before
     layout = Layout(job_root)
     rows = read_json(layout.metrics / "evaluation.json")["iterations"]
     summary = read_json(layout.metrics / "summary.json")
@@ -106,3 +107,11 @@ def log_copy(params: DictConfig, job_root: Path, reused_from: str) -> None:
         log_results(tracker, handle, rows, summary, layout, int(section(params, "num_missions")), by_pixels)
     tracker.client.set_tag(tracker.parent_id, REUSED_TAG, reused_from)
     tracker.end_parent("FINISHED")
+
+
+def log_copy_if_copied(params: DictConfig, job_root: Path) -> None:
+    """For a finished job folder: if it is a copy (``job.json`` names ``reused_from``), make sure its MLflow
+    parent run exists (copies made before copies were logged get it when their sweep is resumed)."""
+    reused_from = read_json(job_root / JOB_RECORD).get("reused_from")
+    if reused_from:
+        log_copy(params, job_root, str(reused_from))
