@@ -138,7 +138,7 @@ def main(cfg: DictConfig) -> float:
         elif cfg.sweep.resume and cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
             copy_job(source, job_dir, params)
         else:
-            run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir))
+            run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), resume=cfg.sweep.resume)
     except IppalError as exc:
         logger.error("job %s failed: %s", job_dir.name, exc)
         raise

@@ -51,8 +51,10 @@ def run_steps(
     progress: Progress,
     log: Callable[[str], None],
     skip: Collection[str] = (),
+    on_step: Callable[[str, float], None] | None = None,
 ) -> dict[str, float]:
-    """Run ``todo`` in ``root`` (but the stages in ``skip``), advancing ``progress``; seconds per stage."""
+    """Run ``todo`` in ``root`` (but the stages in ``skip``), advancing ``progress``; seconds per stage.
+    ``on_step(stage, seconds)`` is called after each step that ran."""
     seconds: dict[str, float] = {}
     for done, step in enumerate(todo):
         if step.stage in skip:
@@ -62,6 +64,8 @@ def run_steps(
         step.run(params, root)
         seconds[step.stage] = time.perf_counter() - started
         log(f"[{step.stage}] {seconds[step.stage]:.1f} s")
+        if on_step is not None:
+            on_step(step.stage, seconds[step.stage])
     progress.update(len(todo), stage="done")
     return seconds
 

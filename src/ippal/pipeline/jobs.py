@@ -15,6 +15,7 @@ import functools
 import hashlib
 import json
 import logging
+import math
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -23,9 +24,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from ippal.core.jsonio import write_json
+from ippal.core.jsonio import read_json, write_json
 from ippal.core.progress import Progress
-from ippal.pipeline.chain import run_steps, step_progress, steps
+from ippal.pipeline.chain import Step, run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
 from ippal.report.records import JOB_RECORD, job_complete
 
@@ -151,7 +152,7 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
     equals ``params`` in every section but ``tracking`` (where a job logs does not change its results:
     a study resumed against a moved MLflow server does not run its finished jobs again), keys of
     :data:`ADDED_AT_EARLIER_BEHAVIOUR` at that value counting as absent. A job killed or failed midway
-    has no record and runs again from its first step.
+    has no record; it runs again from the first step it had not finished (:func:`steps_done_before`).
     """
     if not job_complete(job_root):
         return False
@@ -168,8 +169,42 @@ def results_config(config: DictConfig) -> dict:
     return _set_aside_earlier_behaviour(data)
 
 
+STEP_SECONDS = "steps.json"
+"""Seconds of each step a job folder's attempts finished, written after every step: a resumed job keeps the
+steps of the attempt that was stopped, and its ``job.json`` their times."""
+
+
+def steps_done_before(params: DictConfig, job_root: Path, todo: list[Step]) -> dict[str, float]:
+    """The steps (but ``evaluate``) that an earlier, stopped attempt of the same job in ``job_root`` finished
+    (shared stages: linked), in order, with their seconds (NaN where not recorded); empty unless the folder's
+    ``params.yaml`` has the same results config as ``params`` (:func:`results_config`).
+
+    A step counts as finished when every output ``dvc.yaml`` declares for it exists: stages write their outputs
+    atomically, so an output that exists is whole. Only a prefix of the chain counts (a later step is never
+    trusted when an earlier one is missing); ``evaluate`` (seconds) always runs again.
+    """
+    from ippal.pipeline.guard import stage_outputs
+
+    stored = job_root / "params.yaml"
+    if not stored.is_file() or results_config(OmegaConf.load(stored)) != results_config(params):
+        return {}
+    recorded = read_json(job_root / STEP_SECONDS) if (job_root / STEP_SECONDS).is_file() else {}
+    layout = Layout(job_root)
+    done: dict[str, float] = {}
+    for step in todo:
+        name, _, item = step.stage.partition("@")
+        if name == "evaluate" or not all(p.exists() for p in stage_outputs(layout, name, int(item) if item else None)):
+            break
+        done[step.stage] = float(recorded.get(step.stage, math.nan))
+    return done
+
+
 def run_job(
-    params: DictConfig, job_root: Path, shared_root: Path | None = None, log: Callable[[str], None] = logger.info
+    params: DictConfig,
+    job_root: Path,
+    shared_root: Path | None = None,
+    log: Callable[[str], None] = logger.info,
+    resume: bool = True,
 ) -> dict[str, float]:
     """Run the experiment ``params`` in ``job_root``; returns seconds per step.
 
@@ -178,16 +213,38 @@ def run_job(
 
     MLflow: the job's MLflow parent run ends FINISHED when every step succeeded, FAILED when one raised
     (KILLED on Ctrl-C), so that a sweep leaves no parent RUNNING.
+
+    Resume (``resume``, the sweep's ``sweep.resume``): the steps that a stopped attempt of the same job
+    finished in ``job_root`` are not run again (:func:`steps_done_before`); each step depends only on the
+    files of the steps before it, so the job ends where an uninterrupted one would. As for finished jobs,
+    code is not compared.
     """
+    from ippal.pipeline.guard import clean_stage_temporaries
     from ippal.tracking.runs import end_experiment
 
     job_root.mkdir(parents=True, exist_ok=True)
-    (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
     todo = list(steps(params))
+    earlier = steps_done_before(params, job_root, todo) if resume else {}
+    if shared_root is not None:  # the shared stages are linked (or computed) by prepare_shared
+        earlier = {k: v for k, v in earlier.items() if k not in SHARED_STAGES}
+    for stage in earlier:
+        log(f"[{stage}] done by an earlier attempt of this job (its outputs are in place): not run again")
+    (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    seconds: dict[str, float] = dict(earlier)
+
+    def record_step(stage: str, took: float) -> None:
+        seconds[stage] = took
+        write_json(job_root / STEP_SECONDS, {k: round(v, 1) for k, v in seconds.items() if math.isfinite(v)})
+
+    for step in todo:  # what a stopped attempt left half-written next to the outputs still to make
+        name, _, item = step.stage.partition("@")
+        if step.stage not in earlier and not (shared_root is not None and step.stage in SHARED_STAGES):
+            clean_stage_temporaries(job_root, name, int(item) if item else None)
+
     try:
         with step_progress(len(todo), job_root.name) as progress:
             skipped = prepare_shared(params, job_root, shared_root, log, progress) if shared_root is not None else []
-            seconds = run_steps(todo, params, job_root, progress, log, skip=skipped)
+            run_steps(todo, params, job_root, progress, log, skip=[*skipped, *earlier], on_step=record_step)
     except KeyboardInterrupt:
         end_experiment(params, job_root, "KILLED")
         raise
@@ -197,7 +254,9 @@ def run_job(
     end_experiment(params, job_root, "FINISHED")
     import torch
 
-    record = {"seconds": {k: round(v, 1) for k, v in seconds.items()}, "shared": skipped}
+    record = {"seconds": {k: round(v, 1) for k, v in seconds.items() if math.isfinite(v)}, "shared": skipped}
+    if earlier:
+        record["resumed_after"] = list(earlier)  # steps an earlier attempt of this job finished
     record["threads"] = torch.get_num_threads()  # CPU results are bit-identical only for the same count
     write_json(job_root / JOB_RECORD, record)
     return seconds

@@ -1,0 +1,59 @@
+"""A sweep job stopped midway (a lost session, a pre-empted node) resumes after its last finished step."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+from ippal.pipeline import jobs
+from ippal.pipeline.chain import steps
+from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
+
+TINY_JOB = [*TINY_DATASET, *TINY_TRAINING, "num_missions=2", "mission.budget_s=120", "tracking.enabled=false"]
+
+
+def test_a_stopped_job_runs_only_its_missing_steps_and_ends_where_a_whole_run_ends(tmp_path):
+    params = compose_params(TINY_JOB)
+    whole = tmp_path / "whole"
+    jobs.run_job(params, whole, log=lambda _: None)
+
+    # What a job killed during mission@1 leaves: the outputs of the steps before it, a half-written
+    # temporary, no results, no job.json.
+    stopped = tmp_path / "stopped"
+    shutil.copytree(whole, stopped, symlinks=True)
+    for rel in ("job.json", "metrics", "plots", "data/missions/mission_01", "data/pictures/mission_01"):
+        path = stopped / rel
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    for rel in ("data/labelled/labelled_01", "data/models/model_02"):
+        shutil.rmtree(stopped / rel)
+    half = stopped / "data/missions/.mission_01.tmp-stopped"
+    half.mkdir()
+    recorded = json.loads((stopped / jobs.STEP_SECONDS).read_text())
+    kept = ("tile_dataset", "pretrain", "mission@0", "label@0", "retrain@0")
+    (stopped / jobs.STEP_SECONDS).write_text(json.dumps({k: recorded[k] for k in kept}))
+
+    lines: list[str] = []
+    jobs.run_job(params, stopped, log=lines.append)
+    for stage in kept:
+        assert f"[{stage}] done by an earlier attempt of this job (its outputs are in place): not run again" in lines
+    ran = [line.split("]")[0][1:] for line in lines if line.endswith(" s")]
+    assert ran == ["mission@1", "label@1", "retrain@1", "evaluate"]
+    assert not half.exists(), "the stopped attempt's temporary is removed"
+    for rel in ("metrics/evaluation.json", "metrics/summary.json", "data/missions/mission_01/path.json"):
+        assert (stopped / rel).read_bytes() == (whole / rel).read_bytes(), rel
+    record = json.loads((stopped / "job.json").read_text())
+    assert record["resumed_after"] == list(kept)
+    assert record["seconds"]["mission@0"] == recorded["mission@0"], "the earlier attempt's step times are kept"
+    assert set(record["seconds"]) == {s.stage for s in steps(params)}
+
+
+def test_nothing_is_resumed_from_another_config_or_without_resume(tmp_path):
+    params = compose_params(TINY_JOB)
+    folder = tmp_path / "job"
+    folder.mkdir()
+    todo = list(steps(params))
+    assert jobs.steps_done_before(params, folder, todo) == {}, "no params.yaml: a first attempt"
+    other = compose_params([*TINY_JOB, "seed=7"])
+    (folder / "params.yaml").write_text(jobs.OmegaConf.to_yaml(other))
+    (folder / "data" / "world").mkdir(parents=True)  # whatever the other config's attempt left
+    assert jobs.steps_done_before(params, folder, todo) == {}
