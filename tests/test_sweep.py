@@ -367,3 +367,25 @@ def test_excluded_jobs_do_not_run(project_root, tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stderr.count("is excluded by sweep.exclude[0]: not run") == 2, result.stderr[-3000:]
     assert not list(tmp_path.glob("sweeps/study/*/data")) and not list(tmp_path.glob("sweeps/study/*/params.yaml"))
+
+
+def test_progress_finds_the_waiting_jobs_a_sweep_will_copy(project_root, parallel_sweep, monkeypatch):
+    """A study not started yet whose grid holds three of the pair's jobs and one new one."""
+    import yaml
+
+    from ippal.report import progress
+
+    study = parallel_sweep / "sweeps" / "later"
+    study.mkdir()
+    multirun = {
+        "hydra": {
+            "sweeper": {"params": {"planner": "coverage,global_random", "seed": "0,5"}},
+            "overrides": {"task": ["experiment=tiny"]},
+        },
+        "sweep": {"name": "later", "exclude": [{"planner.name": "global_random", "seed": [5]}]},
+    }
+    (study / "multirun.yaml").write_text(yaml.safe_dump(multirun))
+    monkeypatch.chdir(project_root)
+    found = progress.study_progress(study, copies=True)
+    assert (found.jobs, found.excluded, found.to_copy, found.to_run) == (4, 1, 2, 1)  # coverage s5 is new
+    assert progress.study_progress(study).to_copy is None and progress.study_progress(study).to_run == 3

@@ -12,8 +12,10 @@ option name is its ``name``), *finished* when its folder holds ``job.json`` (*co
 ``reused_from``), *unfinished* when its folder exists without (running, or stopped midway), else *to run*.
 The time left is the median seconds of the study's jobs run in their own folder, per planner and
 acquisition where such jobs finished, else over all of them, times the jobs unfinished or to run.
-Jobs a later grid point will copy from another study (``sweep.reuse``) are counted as to run: which
-will be is known only when the job starts.
+With ``--copies`` each waiting point's config is composed as the sweep composes it and looked up among the
+finished jobs of the sweeps folder (:func:`ippal.pipeline.reuse.find_finished`): those the sweep will copy
+(``sweep.reuse``) count apart and add no time (about a second per waiting job); without it they count
+as to run.
 """
 
 from __future__ import annotations
@@ -89,12 +91,29 @@ class StudyProgress:
     copied: int = 0
     unfinished: int = 0
     to_run: int = 0
+    to_copy: int | None = None
+    """Waiting points a finished job elsewhere will be copied for (``--copies``); None: not looked up."""
     seconds: list[float] = field(default_factory=list)
     seconds_left: float | None = 0.0
 
 
-def study_progress(study: Path) -> StudyProgress:
-    """The state of ``study`` (a folder of job folders and the ``multirun.yaml`` of its last sweep)."""
+def _copy_source(point: dict[str, str], study: Path) -> Path | None:
+    """The finished job the sweep would copy for grid ``point`` of ``study`` (see the module docstring)."""
+    from hydra import compose, initialize_config_dir
+
+    from ippal.pipeline.reuse import find_finished
+    from ippal.sweep import CONF_DIR, experiment_params
+
+    if CONF_DIR is None:
+        raise IppalError("--copies composes the jobs' configs: run it inside the project (or set IPPAL_CONF)")
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        cfg = compose("sweep", overrides=[f"{k}={v}" for k, v in point.items()])
+    return find_finished(experiment_params(cfg), study.parent, study / "(not started)")
+
+
+def study_progress(study: Path, copies: bool = False) -> StudyProgress:
+    """The state of ``study`` (a folder of job folders and the ``multirun.yaml`` of its last sweep); with
+    ``copies``, also which waiting points the sweep will copy (see the module docstring)."""
     multirun_file = study / "multirun.yaml"
     if not multirun_file.is_file():
         raise DataError(multirun_file, "not found: not a sweep folder (run `python -m ippal.sweep -m ...` first)")
@@ -103,7 +122,7 @@ def study_progress(study: Path) -> StudyProgress:
     folders: dict[frozenset[str], Path] = {}
     for overrides_file in study.glob("*/.hydra/overrides.yaml"):
         folders[_folder_key(yaml.safe_load(overrides_file.read_text()) or [])] = overrides_file.parent.parent
-    out = StudyProgress(study.name)
+    out = StudyProgress(study.name, to_copy=0 if copies else None)
     by_group: dict[tuple[str, str], list[float]] = {}
     waiting: list[tuple[str, str]] = []
     for point in grid(multirun):
@@ -122,6 +141,8 @@ def study_progress(study: Path) -> StudyProgress:
                 seconds = float(sum(record["seconds"].values()))
                 out.seconds.append(seconds)
                 by_group.setdefault(group, []).append(seconds)
+        elif copies and out.to_copy is not None and _copy_source(point, study) is not None:
+            out.to_copy += 1
         else:
             out.unknown += is_excluded is None
             if folder is not None:
@@ -143,16 +164,20 @@ def _hours(seconds: float | None) -> str:
 
 def table(rows: Sequence[StudyProgress]) -> str:
     """The Markdown table :func:`main` prints."""
+    with_copies = any(r.to_copy is not None for r in rows)
     lines = [
-        "| study | grid | excluded | finished (copied) | unfinished | to run | median job (min) | hours left |",
-        "|---|---|---|---|---|---|---|---|",
+        "| study | grid | excluded | finished (copied) | unfinished | to run |"
+        + (" to copy |" if with_copies else "")
+        + " median job (min) | hours left |",
+        "|---|---|---|---|---|---|" + ("---|" if with_copies else "") + "---|---|",
     ]
     for r in rows:
         median = f"{statistics.median(r.seconds) / 60:.1f}" if r.seconds else "—"
         unknown = f" ({r.unknown} maybe excluded)" if r.unknown else ""
+        copy = f" {r.to_copy} |" if with_copies else ""
         lines.append(
             f"| {r.name} | {r.jobs} | {r.excluded} | {r.finished} ({r.copied}) | {r.unfinished} | "
-            f"{r.to_run}{unknown} | {median} | {_hours(r.seconds_left)} |"
+            f"{r.to_run}{unknown} |{copy} {median} | {_hours(r.seconds_left)} |"
         )
     return "\n".join(lines)
 
@@ -163,12 +188,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     configure_logging()
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sweeps", type=Path, nargs="?", default=Path("sweeps"), help="the sweeps folder")
+    parser.add_argument("--copies", action="store_true", help="find the waiting jobs the sweep will copy")
     args = parser.parse_args(argv)
     try:
         studies = sorted(p for p in args.sweeps.iterdir() if p.is_dir() and (p / "multirun.yaml").is_file())
         if not studies:
             raise DataError(args.sweeps, "holds no study folder (sweeps/<study>/multirun.yaml)")
-        logger.info("%s", table([study_progress(s) for s in studies]))
+        logger.info("%s", table([study_progress(s, args.copies) for s in studies]))
     except (IppalError, OSError) as exc:
         logger.error("error: %s", exc)
         sys.exit(2)
