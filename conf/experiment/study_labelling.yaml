@@ -22,5 +22,6 @@ sweep:
 evaluation:
   inference:
     method: deterministic
+  cost_axis: pixels   # each job's plots and MLflow curves against labelled pixels, as in part 1
 pretrain:
   seed: ${seed}

@@ -4,11 +4,12 @@
 # pseudo labels from the terrain map, with the flagship planner (CMA-ES) and coverage, seeds 0-2.
 # Dense + pseudo labels is excluded (with every pixel labelled there is nothing left to pseudo-label).
 # One evaluator for every job (a deterministic pass of the first member), each seed its own pre-trained
-# network. 30 jobs (36 grid points, 6 excluded), ~8 min/job on 2 cores; the 6 dense-label jobs are the
-# planner study's CMA-ES and coverage jobs config for config, so a sweep beside that study copies them
-# (sweep.reuse) and runs 24. Each job's own plots keep the image axis (evaluation.cost_axis left at
-# images, so that the dense jobs stay those jobs); the study report is against labelled pixels. Part 2
-# (experiment=study_labelling, the same sweep folder) adds the impurity and superpixel annotators.
+# network. 30 jobs (36 grid points, 6 excluded), ~8 min/job on 2 cores. Each job's plots and MLflow
+# curves are against labelled pixels (evaluation.cost_axis: pixels, which needs every labelled set to
+# record its label cost), so the 6 dense-label jobs are not the planner study's CMA-ES and coverage jobs
+# (part 1 of that study ran before label costs were recorded) and run here: the targets need their
+# pixels. Part 2 (experiment=study_labelling, the same sweep folder) adds the impurity and superpixel
+# annotators.
 #   python -m ippal.sweep -m experiment=study_labelling_core
 #   python -m ippal.sweep -m experiment=study_labelling
 #   python -m ippal.report.study --collect sweeps/study_labelling docs/studies/study_labelling
@@ -28,5 +29,6 @@ sweep:
 evaluation:
   inference:
     method: deterministic
+  cost_axis: pixels
 pretrain:
   seed: ${seed}

@@ -119,18 +119,25 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
         assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == "study_labelling"
 
 
-def test_the_labelling_studys_dense_jobs_are_the_planner_studys_jobs():
-    """So that a labelling sweep beside the planner study copies them (sweep.reuse) instead of running them."""
+def test_the_labelling_studys_dense_jobs_are_its_own():
+    """Its jobs plot against labelled pixels (which needs recorded label costs), so a labelling sweep beside the
+    planner study does not copy that study's dense jobs, whose first part ran before label costs were recorded."""
     from ippal.pipeline.jobs import results_config
     from ippal.sweep import experiment_params
 
     def job(*overrides: str) -> dict:
         return results_config(experiment_params(compose(list(overrides), CONF, config_name="sweep")))
 
+    for preset in ("study_labelling_core", "study_labelling"):
+        cfg = compose([f"experiment={preset}", "planner=cmaes", "annotator=random"], CONF, config_name="sweep")
+        assert cfg.evaluation.cost_axis == "pixels", preset
     for planner in ("cmaes", "coverage"):
         common = (f"planner={planner}", "seed=2")
         planner_job = job("experiment=study_planners_core", *common, "acquisition=bald_mc")
-        labelling = "experiment=study_labelling_core"
-        dense = job(labelling, *common, "annotator=dense", "labelling.pseudo_labels.enabled=false")
-        assert dense == planner_job, planner
-        assert job(labelling, *common, "annotator=random") != planner_job, planner
+        dense = job(
+            "experiment=study_labelling_core", *common, "annotator=dense", "labelling.pseudo_labels.enabled=false"
+        )
+        assert dense != planner_job, planner
+        assert "cost_axis" not in planner_job["evaluation"], "the planner study's: images, the earlier behaviour"
+        del dense["evaluation"]["cost_axis"]
+        assert dense == planner_job, f"{planner}: the plot axis is the only difference"
