@@ -1,10 +1,11 @@
 """Reusing a finished sweep job of the same config from another study instead of running it again.
 
 Studies overlap: the acquisition grid's BALD / random / uniform cells with CMA-ES, MCTS and coverage are
-the planner study's jobs, config for config. A job whose results config (:func:`ippal.pipeline.jobs.finished_job`: every section but
-``tracking``) equals that of a finished job anywhere under the same sweeps root is copied from it (hard
-links where the file system allows, the shared-stage symbolic links as they are), with its own
-``params.yaml`` and a ``job.json`` that names the source. ``job.json`` is written last, so a copy that
+the planner study's jobs, config for config. A job whose results config
+(:func:`ippal.pipeline.jobs.finished_job`: every section but ``tracking``) equals that of a finished job
+anywhere under the same sweeps root is copied from it (hard links where the file system allows, the
+shared-stage symbolic links as they are), with its own ``params.yaml`` and a ``job.json`` that names the
+source. ``job.json`` is written last, so a copy that
 is interrupted leaves an unfinished job that the next run copies (or runs) again.
 
 In MLflow the copied job gets a parent run of its own in the reusing study's experiment, with the
