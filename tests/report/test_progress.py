@@ -73,3 +73,14 @@ def test_a_folder_without_studies_is_a_clear_error(tmp_path, caplog):
     assert stop.value.code == 2 and "holds no study folder" in caplog.text
     with pytest.raises(DataError, match="multirun.yaml: not found"):
         study_progress(tmp_path)
+
+
+def test_a_malformed_multirun_file_names_itself(tmp_path, caplog):
+    study = tmp_path / "study_x"
+    study.mkdir()
+    (study / "multirun.yaml").write_text("hydra: [unclosed\n")
+    with pytest.raises(DataError, match=r"study_x/multirun.yaml: not valid YAML"):
+        study_progress(study)
+    with pytest.raises(SystemExit) as stop:
+        main([str(tmp_path)])
+    assert stop.value.code == 2 and "multirun.yaml: not valid YAML" in caplog.text

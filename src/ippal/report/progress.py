@@ -77,6 +77,14 @@ def excluded(point: dict[str, str], exclude: Sequence[dict[str, Any]]) -> bool |
     return excluded_by(cfg, OmegaConf.create(list(exclude))) is not None
 
 
+def _yaml(path: Path) -> Any:
+    """A YAML file's content; a malformed one is a :class:`DataError` naming it."""
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise DataError(path, f"not valid YAML: {exc}") from None
+
+
 def _folder_key(overrides: Sequence[str]) -> frozenset[str]:
     return frozenset(str(o) for o in overrides)
 
@@ -117,11 +125,13 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
     multirun_file = study / "multirun.yaml"
     if not multirun_file.is_file():
         raise DataError(multirun_file, "not found: not a sweep folder (run `python -m ippal.sweep -m ...` first)")
-    multirun = yaml.safe_load(multirun_file.read_text())
+    multirun = _yaml(multirun_file)
+    if not isinstance(multirun, dict):
+        raise DataError(multirun_file, "expected Hydra's multirun config (a mapping with hydra.sweeper.params)")
     exclude = list((multirun.get("sweep") or {}).get("exclude") or [])
     folders: dict[frozenset[str], Path] = {}
     for overrides_file in study.glob("*/.hydra/overrides.yaml"):
-        folders[_folder_key(yaml.safe_load(overrides_file.read_text()) or [])] = overrides_file.parent.parent
+        folders[_folder_key(_yaml(overrides_file) or [])] = overrides_file.parent.parent
     out = StudyProgress(study.name, to_copy=0 if copies else None)
     by_group: dict[tuple[str, str], list[float]] = {}
     waiting: list[tuple[str, str]] = []
