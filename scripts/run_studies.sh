@@ -5,14 +5,17 @@
 #
 #   bash scripts/run_studies.sh              # both worlds, in the order below
 #   bash scripts/run_studies.sh synthetic    # the synthetic world only: every study
-#   bash scripts/run_studies.sh dubai        # dataset=dubai only: the planner study's part 1, the
-#                                            # acquisition grid and the labelling study, seeds 0-2
+#   bash scripts/run_studies.sh dubai        # dataset=dubai only, seeds 0-2: every study but the
+#                                            # robustness axes
 #
 # Order: what decides C1 and C4, the mechanism and issue 13's targets first, on both worlds: the planner
 # study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study's
 # part 1 (dense vs random vs uncertainty pixels, with and without pseudo labels), synthetic, then the same
-# on dubai; the labelling study's part 2 (impurity, superpixels) on both; then, synthetic only, the
-# acquisition grid's seeds 3-4, the rest of the planner study, the mapping ablation, the robustness axes.
+# on dubai; the labelling study's part 2 (impurity, superpixels) on both; then the synthetic world's
+# acquisition seeds 3-4, the rest of the planner study (seeds 3-4, frontier, local, the random planners)
+# and the mapping ablation; then, dubai at seeds 0-2, the planner study's part 2 (C3: the local planner)
+# and the mapping ablation (C2), so that C1-C4 are judged on both worlds; the robustness axes last
+# (synthetic only).
 # Jobs that are the same config in two studies run once (sweep.reuse copies the finished one).
 # Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
 set -euo pipefail
@@ -20,20 +23,21 @@ cd "$(dirname "$0")/.."
 only="${1:-}"
 decisive=(study_planners_core:study_planners study_acquisition:study_acquisition:seed=0,1,2
           study_labelling_core:study_labelling)
-rest=(study_acquisition:study_acquisition study_planners:study_planners study_mapping:study_mapping
-      study_robustness:study_robustness)
+rest=(study_acquisition:study_acquisition study_planners:study_planners study_mapping:study_mapping)
 queue=()  # world:preset:study[:override]
 for entry in "${decisive[@]}"; do queue+=("synthetic:$entry"); done
 for entry in "${decisive[@]}"; do queue+=("dubai:$entry"); done
 queue+=("synthetic:study_labelling:study_labelling" "dubai:study_labelling:study_labelling")
 for entry in "${rest[@]}"; do queue+=("synthetic:$entry"); done
+queue+=("dubai:study_planners:study_planners" "dubai:study_mapping:study_mapping")
+queue+=("synthetic:study_robustness:study_robustness")
 for item in "${queue[@]}"; do
     IFS=: read -r world preset name first <<<"$item"
     [[ -n "$only" && "$world" != "$only" ]] && continue
     args=()
     if [[ "$world" == synthetic ]]; then
         [[ -n "$first" ]] && args=("$first")
-    else  # another world: seeds 0-2 of the decisive studies, in folders of their own
+    else  # another world: seeds 0-2, in folders of their own
         name="${name}_${world}"
         args=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
     fi
