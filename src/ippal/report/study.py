@@ -29,7 +29,8 @@ counts), never given an invented value; a group with no such job says "not recor
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
     python -m ippal.report.study docs/studies/study_planners        # the report from the records only
-    python -m ippal.report.study --all docs/studies                 # every study report, then docs/findings.md
+    python -m ippal.report.study --all docs/studies                 # every study report, docs/findings.md and
+                                                                    # the study tables in docs/*.md (report.embed)
     python -m ippal.report.study docs/studies/study_x --cost pixels  # report_pixels.md: cost in labelled pixels
 """
 
@@ -343,40 +344,13 @@ def duration_text(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min"
 
 
-def markdown(summary: dict[str, Any], title: str) -> str:
-    """``report.md`` (``report_pixels.md``): how it was measured, the table, signal metrics, and the curves
-    per iteration."""
+def table_lines(summary: dict[str, Any]) -> list[str]:
+    """The report's main table with the paragraph that says how it was measured (Markdown lines): one row
+    per group, best AUC first; also embedded in hand-written pages (:mod:`ippal.report.embed`)."""
     span, ref, ctl = summary["common_range"], summary["reference"], summary["control"]
-    sec = summary["seconds"]
     cost = summary.get("cost", "images")
-    unit, x_key, pixels = UNIT[cost], COSTS[cost], cost != "images"
-    lines = [f"# {title}", ""]
-    varying = ", ".join(f"{k} ({', '.join(map(str, v))})" for k, v in summary["varying"].items())
-    constant = ", ".join(f"{k} = {v}" for k, v in summary["constant"].items())
-    lines += [
-        f"{summary['jobs']} jobs, seeds {', '.join(map(str, summary['seeds']))}. Groups differ in: {varying}.",
-        f"The same in every job: {constant}." if constant else "",
-        "",
-    ]
-    if sec["jobs_total"] is not None:
-        shared = (
-            f"; shared stages (data set, pre-training) {duration_text(sec['shared_total'])} more, counted once"
-            if sec["shared_total"]
-            else ""
-        )
-        reused = (
-            f" {sec['jobs_reused']} of the jobs were copied from identical jobs of another study (their time is"
-            " that run's)."
-            if sec.get("jobs_reused")
-            else ""
-        )
-        lines += [
-            f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
-            f"{duration_text(sec['job_median'])} per job{shared}).{reused}",
-            "",
-        ]
-    else:
-        lines += ["Time: not recorded in these job records.", ""]
+    unit, pixels = UNIT[cost], cost != "images"
+    lines: list[str] = []
     if span:
         range_text = f"{span[0]:.0f} to {span[1]:.0f} {unit}"
     else:  # the image report keeps the wording of the reports committed before pixel costs
@@ -422,6 +396,44 @@ def markdown(summary: dict[str, Any], title: str) -> str:
             f"{_diff_text(g['vs_reference'], 'auc_miou')} | "
             f"{_diff_text(g['vs_reference'], 'final_miou')} | {_diff_text(g['vs_control'], 'auc_miou')} |"
         )
+    return lines
+
+
+def markdown(summary: dict[str, Any], title: str) -> str:
+    """``report.md`` (``report_pixels.md``): how it was measured, the table, signal metrics, and the curves
+    per iteration."""
+    sec = summary["seconds"]
+    cost = summary.get("cost", "images")
+    unit, x_key, pixels = UNIT[cost], COSTS[cost], cost != "images"
+    lines = [f"# {title}", ""]
+    varying = ", ".join(f"{k} ({', '.join(map(str, v))})" for k, v in summary["varying"].items())
+    constant = ", ".join(f"{k} = {v}" for k, v in summary["constant"].items())
+    lines += [
+        f"{summary['jobs']} jobs, seeds {', '.join(map(str, summary['seeds']))}. Groups differ in: {varying}.",
+        f"The same in every job: {constant}." if constant else "",
+        "",
+    ]
+    if sec["jobs_total"] is not None:
+        shared = (
+            f"; shared stages (data set, pre-training) {duration_text(sec['shared_total'])} more, counted once"
+            if sec["shared_total"]
+            else ""
+        )
+        reused = (
+            f" {sec['jobs_reused']} of the jobs were copied from identical jobs of another study (their time is"
+            " that run's)."
+            if sec.get("jobs_reused")
+            else ""
+        )
+        lines += [
+            f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
+            f"{duration_text(sec['job_median'])} per job{shared}).{reused}",
+            "",
+        ]
+    else:
+        lines += ["Time: not recorded in these job records.", ""]
+    lines += table_lines(summary)
+    ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
     signal_keys = sorted({k for g in summary["groups"].values() for k in g["signals"]})
     if signal_keys:
         lines += [
@@ -553,7 +565,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Study reports from committed job records (docs/studies/<study>).")
     parser.add_argument("study_dir", nargs="?", help="a study folder with jobs/*.json; its report is rebuilt")
     parser.add_argument("--collect", nargs=2, metavar=("SWEEP_DIR", "DEST"), help="copy the finished jobs' records")
-    parser.add_argument("--all", metavar="ROOT", help="rebuild the report of every study folder under ROOT")
+    parser.add_argument(
+        "--all",
+        metavar="ROOT",
+        help="rebuild the report of every study folder under ROOT, then the findings page and the generated study "
+        "tables of the pages beside ROOT (ippal.report.embed)",
+    )
     parser.add_argument(
         "--findings", default=None, help="with --all: the claims page (default findings.md beside ROOT; + .json)"
     )
@@ -591,6 +608,9 @@ def main(argv: Sequence[str] | None = None) -> None:
             from ippal.report.findings import write_findings  # it imports this module
 
             write_findings(Path(args.all), Path(args.findings) if args.findings else None)
+            from ippal.report.embed import refresh_pages  # it imports this module
+
+            refresh_pages(Path(args.all))
     except IppalError as exc:
         logger.error("%s", exc)
         sys.exit(2)
