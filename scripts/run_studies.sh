@@ -18,21 +18,39 @@
 # (synthetic only).
 # Jobs that are the same config in two studies run once (sweep.reuse copies the finished one).
 # Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
+#
+# Parallel jobs: IPPAL_STUDY_JOBS (default 2) jobs at a time through the joblib launcher, each with
+# cores / IPPAL_STUDY_JOBS torch threads, for the entries marked parallel; 1 runs every study one job at a
+# time with every core (Hydra's basic launcher). On the 2-core machine two 1-thread jobs trained a median
+# 1.28x as many images per second as one 2-thread job (docs/benchmarks.md, "Parallel study jobs"). A CPU
+# result repeats bit for bit only at its thread count (job.json and the records keep it), so a study that
+# shares jobs with another (sweep.reuse copies them) runs with the launcher the other ran with: the
+# synthetic world's planner, acquisition, mapping and robustness studies share jobs with the planner
+# study's part 1, which ran one job at a time, and stay serial; the labelling study (its jobs are its
+# own) and every study on dubai (they share jobs only with each other) run in parallel.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
-decisive=(study_planners_core:study_planners study_acquisition:study_acquisition:seed=0,1,2
-          study_labelling_core:study_labelling)
-rest=(study_acquisition:study_acquisition study_planners:study_planners study_mapping:study_mapping)
-queue=()  # world:preset:study[:override]
-for entry in "${decisive[@]}"; do queue+=("synthetic:$entry"); done
-for entry in "${decisive[@]}"; do queue+=("dubai:$entry"); done
-queue+=("synthetic:study_labelling:study_labelling" "dubai:study_labelling:study_labelling")
-for entry in "${rest[@]}"; do queue+=("synthetic:$entry"); done
-queue+=("dubai:study_planners:study_planners" "dubai:study_mapping:study_mapping")
-queue+=("synthetic:study_robustness:study_robustness")
+parallel="${IPPAL_STUDY_JOBS:-2}"
+[[ "$parallel" =~ ^[1-9][0-9]*$ ]] || { echo "IPPAL_STUDY_JOBS=$parallel: expected a whole number >= 1" >&2; exit 2; }
+queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dubai)
+    synthetic:study_planners_core:study_planners::serial
+    synthetic:study_acquisition:study_acquisition:seed=0,1,2:serial
+    synthetic:study_labelling_core:study_labelling::parallel
+    dubai:study_planners_core:study_planners::parallel
+    dubai:study_acquisition:study_acquisition::parallel
+    dubai:study_labelling_core:study_labelling::parallel
+    synthetic:study_labelling:study_labelling::parallel
+    dubai:study_labelling:study_labelling::parallel
+    synthetic:study_acquisition:study_acquisition::serial
+    synthetic:study_planners:study_planners::serial
+    synthetic:study_mapping:study_mapping::serial
+    dubai:study_planners:study_planners::parallel
+    dubai:study_mapping:study_mapping::parallel
+    synthetic:study_robustness:study_robustness::serial
+)
 for item in "${queue[@]}"; do
-    IFS=: read -r world preset name first <<<"$item"
+    IFS=: read -r world preset name first launcher <<<"$item"
     [[ -n "$only" && "$world" != "$only" ]] && continue
     args=()
     if [[ "$world" == synthetic ]]; then
@@ -40,6 +58,9 @@ for item in "${queue[@]}"; do
     else  # another world: seeds 0-2, in folders of their own
         name="${name}_${world}"
         args=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
+    fi
+    if [[ "$launcher" == parallel && "$parallel" -gt 1 ]]; then
+        args+=("hydra/launcher=joblib" "hydra.launcher.n_jobs=$parallel")
     fi
     python -m ippal.sweep -m "experiment=$preset" "${args[@]}" || echo "warning: $preset ($world) had failed jobs" >&2
     python -m ippal.report.study --collect "sweeps/$name" "docs/studies/$name"

@@ -135,7 +135,9 @@ def test_the_fixture_report_is_what_the_committed_records_give(built):
         assert (folder / name).read_text() == (FIXTURE / name).read_text(), f"rebuild {FIXTURE / name}"
 
 
-def _fake_job(folder: Path, shared: Path, overrides: list[str], curve: list[tuple[int, float]], finished=True):
+def _fake_job(
+    folder: Path, shared: Path, overrides: list[str], curve: list[tuple[int, float]], finished=True, threads=None
+):
     from omegaconf import OmegaConf
 
     (folder / "metrics").mkdir(parents=True)
@@ -149,16 +151,18 @@ def _fake_job(folder: Path, shared: Path, overrides: list[str], curve: list[tupl
     (folder / "data" / "models").mkdir(parents=True)
     (folder / "data" / "models" / "model_00").symlink_to(model)
     if finished:
-        (folder / "job.json").write_text(json.dumps({"seconds": {"mission@0": 10.5, "evaluate": 2.0}}))
+        record = {"seconds": {"mission@0": 10.5, "evaluate": 2.0}}
+        (folder / "job.json").write_text(json.dumps(record if threads is None else {**record, "threads": threads}))
 
 
 def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
     shared = tmp_path / "sweeps" / "shared" / "pretrain-abc"
     base = ["pretrain.enabled=false"]  # evaluation.inference: the method evaluation.json names
     _fake_job(tmp_path / "sweeps/a/0-coverage", shared, [*base, "planner=coverage"], [(0, 0.3), (20, 0.4)])
-    _fake_job(tmp_path / "sweeps/a/1-cmaes", shared, [*base, "planner=cmaes", "seed=1"], [(0, 0.3), (10, 0.5)])
+    cmaes_overrides = [*base, "planner=cmaes", "seed=1"]
+    _fake_job(tmp_path / "sweeps/a/1-cmaes", shared, cmaes_overrides, [(0, 0.3), (10, 0.5)], threads=1)
     _fake_job(tmp_path / "sweeps/a/2-mcts", shared, [*base, "planner=mcts"], [(0, 0.3), (10, 0.5)], finished=False)
-    _fake_job(tmp_path / "sweeps/b/5-coverage", shared, [*base, "planner=coverage"], [(0, 0.3), (20, 0.4)])
+    _fake_job(tmp_path / "sweeps/b/5-coverage", shared, [*base, "planner=coverage"], [(0, 0.3), (20, 0.4)], threads=2)
     dest = tmp_path / "docs" / "studies" / "s"
     assert len(collect(tmp_path / "sweeps" / "a", dest)) == 2  # the unfinished mcts job is left out
     collect(tmp_path / "sweeps" / "b", dest)  # the same coverage job from another sweep: one record
@@ -169,6 +173,7 @@ def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
     assert cmaes.config["evaluation.inference"] == "deterministic" and cmaes.config["pretrain.enabled"] is False
     assert cmaes.config["mission.start"] == "top_left" and cmaes.config["mapping.sensor_rate_hz"] == 0.0
     assert cmaes.seconds == pytest.approx(12.5) and cmaes.shared_seconds == {"pretrain-abc": 61.5}
+    assert cmaes.threads == 1 and records[1].threads == 2  # the coverage record of sweep b replaced a's
     assert cmaes.rows == [
         {"iteration": 0, "labelled_images": 0, "miou": 0.3},
         {"iteration": 1, "labelled_images": 10, "miou": 0.5},
@@ -178,7 +183,12 @@ def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
     )
     shutil.rmtree(tmp_path / "sweeps")  # the report needs only the records
     study.main(["--all", str(tmp_path / "docs" / "studies")])
-    assert "| cmaes / bald_mc | 1 |" in (dest / "report.md").read_text()
+    text = (dest / "report.md").read_text()
+    assert "| cmaes / bald_mc | 1 |" in text
+    assert "Torch threads per job (CPU results repeat bit for bit only at the same count): 2 (1 job), 1 (1 job)." in (
+        text
+    )
+    assert json.loads((dest / "report.json").read_text())["seconds"]["threads"] == {"2": 1, "1": 1}
 
 
 def test_bad_records_are_named(tmp_path):
@@ -190,6 +200,10 @@ def test_bad_records_are_named(tmp_path):
         load_records(tmp_path)
     with pytest.raises(DataError, match="no finished job"):
         collect(tmp_path, tmp_path / "out")
+    job = tmp_path / "sweep" / "0-coverage"
+    _fake_job(job, tmp_path / "shared", ["planner=coverage"], [(0, 0.3), (20, 0.4)], threads="two")
+    with pytest.raises(DataError, match=r"job\.json: 'threads' must be a whole number >= 1 .*got 'two'"):
+        collect(tmp_path / "sweep", tmp_path / "out")
 
 
 def test_the_report_is_logged_to_mlflow_on_request(tmp_path):

@@ -15,7 +15,9 @@ never from the sweep folders, which stay on the machine that ran them. A record 
   linked (``tile_dataset`` / ``pretrain`` computed once per configuration in ``sweeps/shared/``,
   keyed by their folder so that a study counts each once);
 * ``reused_from`` (only where set): the ``<study>/<job>`` folder a job was copied from because it had the
-  same config (:mod:`ippal.pipeline.reuse`); its seconds are those of that run.
+  same config (:mod:`ippal.pipeline.reuse`); its seconds are those of that run;
+* ``threads`` (only where ``job.json`` recorded it): the job's torch intra-op threads. CPU results are
+  bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``.
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 """
@@ -92,6 +94,9 @@ class JobRecord:
     reused_from: str | None = None
     """``<study>/<job>`` the job was copied from (:mod:`ippal.pipeline.reuse`; its seconds are that run's);
     None for a job run in its own folder."""
+    threads: int | None = None
+    """The torch threads the job ran with (``job.json``); None where not recorded (jobs finished before
+    2026-12-15, all run by the basic launcher on the 2-core machine)."""
 
     @property
     def seed(self) -> int:
@@ -129,6 +134,8 @@ class JobRecord:
         }
         if self.reused_from is not None:
             out["reused_from"] = self.reused_from
+        if self.threads is not None:
+            out["threads"] = self.threads
         return out
 
 
@@ -170,7 +177,17 @@ def record_of(job_root: Path) -> JobRecord:
         seconds,
         _shared(job_root),
         record.get("reused_from"),
+        _threads(record.get("threads"), job_root / JOB_RECORD),
     )
+
+
+def _threads(value: Any, path: Path) -> int | None:
+    """A recorded thread count (None where absent); anything but a whole number >= 1 is a DataError."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise DataError(path, f"'threads' must be a whole number >= 1 (torch's intra-op threads), got {value!r}")
+    return value
 
 
 def _shared(job_root: Path) -> dict[str, float]:
@@ -247,6 +264,7 @@ def load_record(path: Path) -> JobRecord:
         seconds.get("job"),
         {str(k): float(v) for k, v in (seconds.get("shared") or {}).items() if v is not None},
         data.get("reused_from"),
+        _threads(data.get("threads"), path),
     )
 
 

@@ -306,7 +306,19 @@ def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
         "job_median": float(statistics.median(timed)) if timed else None,
         "shared_total": float(sum(v for v in shared.values() if math.isfinite(v))) if shared else None,
         "shared_stages": len(shared),
+        "threads": thread_counts(records),
     }
+
+
+def thread_counts(records: Sequence[JobRecord]) -> dict[str, int]:
+    """How many jobs ran with each torch thread count (``"2": 13``, ``"not recorded": 6``); empty where no
+    record holds one."""
+    if all(r.threads is None for r in records):
+        return {}
+    counts: dict[str, int] = defaultdict(int)
+    for r in sorted(records, key=lambda r: -(r.threads or 0)):
+        counts[NOT_RECORDED if r.threads is None else str(r.threads)] += 1
+    return dict(counts)
 
 
 # --------------------------------------------------------------------------- rendering
@@ -425,9 +437,17 @@ def markdown(summary: dict[str, Any], title: str) -> str:
             if sec.get("jobs_reused")
             else ""
         )
+        threads = sec.get("threads") or {}
+        threads_text = (
+            " Torch threads per job (CPU results repeat bit for bit only at the same count): "
+            + ", ".join(f"{k} ({v} job{'' if v == 1 else 's'})" for k, v in threads.items())
+            + "."
+            if threads
+            else ""
+        )
         lines += [
             f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
-            f"{duration_text(sec['job_median'])} per job{shared}).{reused}",
+            f"{duration_text(sec['job_median'])} per job{shared}).{reused}{threads_text}",
             "",
         ]
     else:
