@@ -12,6 +12,7 @@ stages:
       - src/ippal/config/iterations.py
       - src/ippal/config/params.py
       - src/ippal/config/resolvers.py
+      - src/ippal/config/root.py
       - src/ippal/config/schema.py
       - src/ippal/config/structured.py
       - src/ippal/core/__init__.py

@@ -68,3 +68,37 @@ def test_world_smaller_than_footprint_is_refused(tmp_path):
     with pytest.raises(IppalError, match="larger than world 'world'"):
         tile_dataset.run(compose_params([*TINY_DATASET, "uav.camera.altitude_m=120"]), tmp_path)
     assert not (tmp_path / "data" / "world").exists()
+
+
+def test_a_relative_dataset_root_is_read_from_the_project_root_also_in_a_sweep_job(tmp_path, monkeypatch):
+    """A sweep computes tile_dataset in sweeps/shared/tile_dataset-<key>/: `../shared/realdata` (dubai) must
+    still mean the folder beside the project, as it does for `dvc repro` in the project root."""
+    from ippal.world.sources import build_worlds
+    from tests.world.test_sources import dataset, make_grid
+
+    monkeypatch.delenv("IPPAL_ROOT", raising=False)
+    project = tmp_path / "project"
+    (project / "conf").mkdir(parents=True)
+    (project / "conf" / "config.yaml").write_text("{}\n")
+    make_grid(tmp_path / "realdata")
+    stage = project / "sweeps" / "shared" / "tile_dataset-abc"
+    stage.mkdir(parents=True)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert tile_dataset.dataset_base(stage) == project
+    assert tile_dataset.dataset_base(project) == project  # dvc repro: the stage folder is the project
+    relative = dataset(tmp_path / "x")
+    object.__setattr__(relative, "root", "../realdata")
+    flight, _, _ = build_worlds(relative, tile_dataset.dataset_base(stage))
+    assert flight.size_px[1] == 70  # the stitched 2 x 2 test grid (rows of 40 + 30 px), found beside the project
+    with pytest.raises(IppalError, match="dataset root folder not found"):
+        build_worlds(relative, stage)  # what the stage folder itself would have given
+    outside = tmp_path / "sweeps" / "job"  # a sweeps root outside the project: the working directory's
+    outside.mkdir(parents=True)
+    monkeypatch.chdir(project / "sweeps")
+    assert tile_dataset.dataset_base(outside) == project
+    monkeypatch.chdir(elsewhere)
+    assert tile_dataset.dataset_base(outside) == outside  # no project anywhere: the stage folder
+    monkeypatch.setenv("IPPAL_ROOT", str(project))
+    assert tile_dataset.dataset_base(outside) == project

@@ -18,7 +18,9 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from ippal.config.params import typed_section
+from ippal.config.root import find_project_root
 from ippal.core.atomic import atomic_output_dir
+from ippal.core.errors import IppalError
 from ippal.core.imageset import ImageSet
 from ippal.core.jsonio import write_json
 from ippal.core.seeding import rng_for
@@ -54,13 +56,27 @@ def pretrain_regions(worlds: list[World], val_fraction: float) -> tuple[list[Reg
     return train, val
 
 
+def dataset_base(stage_root: Path) -> Path:
+    """The folder a relative ``dataset.root`` is read from: the project root, for the DVC stages (whose
+    folder it is) and for sweep jobs alike, whose stage folders lie under the sweeps root
+    (``sweeps/shared/tile_dataset-<key>``): ``$IPPAL_ROOT``, else the nearest folder holding
+    ``conf/config.yaml`` above ``stage_root``, else above the working directory; ``stage_root`` itself
+    where there is none."""
+    for start in (stage_root, Path.cwd()):
+        try:
+            return find_project_root(start)
+        except IppalError:
+            continue
+    return stage_root
+
+
 def run(params: DictConfig, root: Path) -> dict:
     """Build worlds and sets from ``params.dataset`` and ``params.uav.camera``; returns the manifest."""
     dataset = typed_section(params, "dataset", DatasetConfig)
     camera = Camera(typed_section(params, "uav.camera", CameraConfig))
     layout = Layout(root)
 
-    flight, holdout, pretrain_worlds = build_worlds(dataset, root)
+    flight, holdout, pretrain_worlds = build_worlds(dataset, dataset_base(root))
     camera.check_fits(flight)
     if holdout is not None:
         camera.check_fits(holdout)
