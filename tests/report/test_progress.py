@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 import yaml
 
 from ippal.core.errors import DataError
-from ippal.report.progress import grid, main, study_progress
+from ippal.report.progress import grid, jobs_at_once, main, study_progress
 
 MULTIRUN = {
     "hydra": {
@@ -64,7 +65,22 @@ def test_states_and_the_time_left_per_group(tmp_path, caplog):
     assert progress.seconds_left == pytest.approx(2 * 600 + 2 * 300 + 2 * 450)
     with caplog.at_level("INFO", logger="ippal.report.progress"):
         main([str(tmp_path / "sweeps")])
-    assert "| study_x | 12 | 3 | 3 (1) | 1 | 5 | 7.5 | 0.8 |" in caplog.text
+    assert "| study_x | 12 | 3 | 3 (1) | 1 | 5 | 7.5 | 1 | 0.8 |" in caplog.text
+    # the same sweep run two jobs at a time (hydra/launcher=joblib hydra.launcher.n_jobs=2): half the time
+    parallel = {**MULTIRUN, "hydra": {**MULTIRUN["hydra"], "launcher": {"_target_": JOBLIB, "n_jobs": 2}}}
+    (study / "multirun.yaml").write_text(yaml.safe_dump(parallel))
+    assert study_progress(study).seconds_left == pytest.approx((2 * 600 + 2 * 300 + 2 * 450) / 2)
+
+
+JOBLIB = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
+
+
+def test_jobs_at_once_follow_the_launcher():
+    assert jobs_at_once({"hydra": {"launcher": {"_target_": "hydra._internal.core_plugins.basic_launcher"}}}) == 1
+    assert jobs_at_once({}) == 1
+    assert jobs_at_once({"hydra": {"launcher": {"_target_": JOBLIB, "n_jobs": 3}}}) == 3
+    assert jobs_at_once({"hydra": {"launcher": {"_target_": JOBLIB, "n_jobs": -1}}}) == os.cpu_count()
+    assert jobs_at_once({"hydra": {"launcher": {"_target_": JOBLIB, "n_jobs": None}}}) == 1
 
 
 def test_a_folder_without_studies_is_a_clear_error(tmp_path, caplog):

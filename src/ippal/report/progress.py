@@ -11,7 +11,8 @@ A point is *excluded* when ``sweep.exclude`` matches it (judged from the grid's 
 option name is its ``name``), *finished* when its folder holds ``job.json`` (*copied* when that names
 ``reused_from``), *unfinished* when its folder exists without (running, or stopped midway), else *to run*.
 The time left is the median seconds of the study's jobs run in their own folder, per planner and
-acquisition where such jobs finished, else over all of them, times the jobs unfinished or to run.
+acquisition where such jobs finished, else over all of them, times the jobs unfinished or to run, divided
+by the jobs the sweep's launcher runs at once (joblib's ``n_jobs``; 1 for the basic launcher).
 With ``--copies`` each waiting point's config is composed as the sweep composes it and looked up among the
 finished jobs of the sweeps folder (:func:`ippal.pipeline.reuse.find_finished`): those the sweep will copy
 (``sweep.reuse``) count apart and add no time (about a second per waiting job); without it they count
@@ -103,6 +104,22 @@ class StudyProgress:
     """Waiting points a finished job elsewhere will be copied for (``--copies``); None: not looked up."""
     seconds: list[float] = field(default_factory=list)
     seconds_left: float | None = 0.0
+    at_once: int = 1
+    """Jobs the last sweep's launcher runs at the same time."""
+
+
+def jobs_at_once(multirun: dict[str, Any]) -> int:
+    """How many jobs the sweep's launcher runs at the same time: joblib's ``n_jobs`` (negative: all cores but
+    ``-n_jobs - 1``, as joblib counts), else 1."""
+    import os
+
+    launcher = (multirun.get("hydra") or {}).get("launcher") or {}
+    if "joblib" not in str(launcher.get("_target_", "")).lower():
+        return 1
+    n = launcher.get("n_jobs")
+    if not isinstance(n, int) or isinstance(n, bool) or n == 0:
+        return 1
+    return n if n > 0 else max(1, (os.cpu_count() or 1) + 1 + n)
 
 
 def _copy_source(point: dict[str, str], study: Path) -> Path | None:
@@ -132,7 +149,7 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
     folders: dict[frozenset[str], Path] = {}
     for overrides_file in study.glob("*/.hydra/overrides.yaml"):
         folders[_folder_key(_yaml(overrides_file) or [])] = overrides_file.parent.parent
-    out = StudyProgress(study.name, to_copy=0 if copies else None)
+    out = StudyProgress(study.name, to_copy=0 if copies else None, at_once=jobs_at_once(multirun))
     by_group: dict[tuple[str, str], list[float]] = {}
     waiting: list[tuple[str, str]] = []
     for point in grid(multirun):
@@ -164,7 +181,9 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
         out.seconds_left = None
     else:
         overall = statistics.median(out.seconds) if out.seconds else 0.0
-        out.seconds_left = sum(statistics.median(by_group[g]) if g in by_group else overall for g in waiting)
+        out.seconds_left = (
+            sum(statistics.median(by_group[g]) if g in by_group else overall for g in waiting) / out.at_once
+        )
     return out
 
 
@@ -178,8 +197,8 @@ def table(rows: Sequence[StudyProgress]) -> str:
     lines = [
         "| study | grid | excluded | finished (copied) | unfinished | to run |"
         + (" to copy |" if with_copies else "")
-        + " median job (min) | hours left |",
-        "|---|---|---|---|---|---|" + ("---|" if with_copies else "") + "---|---|",
+        + " median job (min) | jobs at once | hours left |",
+        "|---|---|---|---|---|---|" + ("---|" if with_copies else "") + "---|---|---|",
     ]
     for r in rows:
         median = f"{statistics.median(r.seconds) / 60:.1f}" if r.seconds else "—"
@@ -187,7 +206,7 @@ def table(rows: Sequence[StudyProgress]) -> str:
         copy = f" {r.to_copy} |" if with_copies else ""
         lines.append(
             f"| {r.name} | {r.jobs} | {r.excluded} | {r.finished} ({r.copied}) | {r.unfinished} | "
-            f"{r.to_run}{unknown} |{copy} {median} | {_hours(r.seconds_left)} |"
+            f"{r.to_run}{unknown} |{copy} {median} | {r.at_once} | {_hours(r.seconds_left)} |"
         )
     return "\n".join(lines)
 
