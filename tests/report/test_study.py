@@ -244,3 +244,18 @@ def test_a_pretrain_seed_tied_to_the_seed_is_no_factor(tmp_path):
     assert sorted(map(sorted, groups.values())) == [[0, 1, 2]] * 3
     # Not tied in every record (the fixture as committed: pretrain.seed 0 for seeds 0-2): left as it is.
     assert {r.config["pretrain.seed"] for r in load_records(FIXTURE)} == {0}
+
+
+def test_retrain_losses_count_superset_pairs_losing_more_than_the_threshold():
+    from ippal.report.records import JobRecord
+
+    def record(name: str, miou: list[float | None]) -> JobRecord:
+        rows = [{"labelled_images": 20 * k, "miou": v} for k, v in enumerate(miou)]
+        return JobRecord(name, {"planner": "cmaes", "acquisition": "bald_mc", "seed": 0}, rows)
+
+    records = [
+        record("a", [0.30, 0.50, 0.47, 0.49, 0.46]),  # 0 -> 1 is pre-training: not a pair; then 2 of 3 lose 0.03
+        record("b", [0.30, 0.10, 0.45, 0.44, None]),  # 0 -> 1 falls but is not counted; 0.01 is no loss; None: no pair
+    ]
+    assert study.retrain_losses(records) == {"threshold": 0.02, "pairs": 5, "losing": 2}
+    assert study.retrain_losses(records, threshold=0.005)["losing"] == 3

@@ -37,6 +37,7 @@ counts), never given an invented value; a group with no such job says "not recor
 from __future__ import annotations
 
 import argparse
+import itertools
 import logging
 import math
 import re
@@ -179,6 +180,7 @@ def summarise(
         "reference": reference,
         "control": control,
         "seconds": job_seconds(records),
+        "retrain_losses": retrain_losses(records),
         "groups": dict(sorted(groups.items())),
     }
     if cost != "images":  # the image report's keys stay those of the reports committed before pixel costs
@@ -291,6 +293,24 @@ def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str, cost:
     if cost != "images":
         out["not_recorded_seeds"] = [r.seed for r in jobs if r not in measured]
     return out
+
+
+RETRAIN_LOSS = 0.02
+"""Issue 12's curve target: re-training on a superset should rarely lose more than this much test mIoU."""
+
+
+def retrain_losses(records: Sequence[JobRecord], threshold: float = RETRAIN_LOSS) -> dict[str, Any]:
+    """How often re-training on a superset lost test mIoU: over every job's consecutive iterations
+    i -> i + 1 from the first re-trained model on (i >= 1; iteration 0 is the pre-trained network), the
+    pairs counted and those whose mIoU fell by more than ``threshold``."""
+    pairs = losing = 0
+    for record in records:
+        miou = record.curve("miou")[1]
+        for before, after in itertools.pairwise(miou[1:]):
+            if math.isfinite(before) and math.isfinite(after):
+                pairs += 1
+                losing += after < before - threshold
+    return {"threshold": threshold, "pairs": pairs, "losing": losing}
 
 
 def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
@@ -453,6 +473,14 @@ def markdown(summary: dict[str, Any], title: str) -> str:
     else:
         lines += ["Time: not recorded in these job records.", ""]
     lines += table_lines(summary)
+    losses = summary.get("retrain_losses")
+    if losses and losses["pairs"]:
+        lines += [
+            "",
+            f"Re-training on a superset (iteration i to i + 1, from the first re-trained model on, every job) "
+            f"lost more than {losses['threshold']:g} test mIoU in {losses['losing']} of {losses['pairs']} pairs "
+            f"({losses['losing'] / losses['pairs']:.0%}).",
+        ]
     ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
     signal_keys = sorted({k for g in summary["groups"].values() for k in g["signals"]})
     if signal_keys:
