@@ -1,0 +1,72 @@
+"""scripts/run_studies.sh: the study queue's order, worlds and launchers (run with a stub ``python`` that
+prints its arguments, so nothing is computed)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import PROJECT_ROOT
+
+SCRIPT = PROJECT_ROOT / "scripts" / "run_studies.sh"
+JOBLIB = "hydra/launcher=joblib"
+
+
+def queue(tmp_path: Path, *args: str, jobs: str | None = None) -> subprocess.CompletedProcess:
+    stub = tmp_path / "bin"
+    stub.mkdir(exist_ok=True)
+    (stub / "python").write_text('#!/bin/sh\necho "python $*"\n')
+    (stub / "python").chmod(0o755)
+    env = {**os.environ, "PATH": f"{stub}:{os.environ['PATH']}"}
+    env.pop("IPPAL_STUDY_JOBS", None)
+    if jobs is not None:
+        env["IPPAL_STUDY_JOBS"] = jobs
+    return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True, env=env, check=False)
+
+
+def sweeps(out: str) -> list[str]:
+    return [line.removeprefix("python -m ippal.sweep -m ") for line in out.splitlines() if "ippal.sweep" in line]
+
+
+def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_path):
+    run = sweeps(queue(tmp_path).stdout)
+    presets = [
+        line.split()[0].removeprefix("experiment=") + (" dubai" if "dataset=dubai" in line else "") for line in run
+    ]
+    assert presets[:6] == [
+        "study_planners_core",
+        "study_acquisition",
+        "study_labelling_core",
+        "study_planners_core dubai",
+        "study_acquisition dubai",
+        "study_labelling_core dubai",
+    ]
+    assert "study_acquisition" in run[1] and "seed=0,1,2" in run[1]  # the acquisition grid's seeds 0-2 first
+    for study in ("study_planners", "study_mapping", "study_labelling"):  # C1-C4 and issue 13 on both worlds
+        assert f"{study} dubai" in presets and study in presets
+    assert presets[-1] == "study_robustness"
+    for line in run:
+        if "dataset=dubai" in line:
+            name = line.split()[0].removeprefix("experiment=").removesuffix("_core")
+            assert f"sweep.name={name}_dubai" in line and "seed=0,1,2" in line
+
+
+def test_studies_that_copy_serial_jobs_stay_serial_and_the_others_run_two_at_a_time(tmp_path):
+    run = sweeps(queue(tmp_path).stdout)
+    for line in run:
+        serial = "dataset=dubai" not in line and "study_labelling" not in line
+        assert (JOBLIB not in line) == serial, line
+        if not serial:
+            assert "hydra.launcher.n_jobs=2" in line
+    assert all(JOBLIB not in line for line in sweeps(queue(tmp_path, jobs="1").stdout))  # all one at a time
+    assert all("n_jobs=3" in line for line in sweeps(queue(tmp_path, "dubai", jobs="3").stdout))
+
+
+@pytest.mark.parametrize("jobs", ["0", "two", "-1"])
+def test_a_bad_job_count_stops_before_any_sweep(tmp_path, jobs):
+    result = queue(tmp_path, jobs=jobs)
+    assert result.returncode == 2 and f"IPPAL_STUDY_JOBS={jobs}: expected a whole number >= 1" in result.stderr
+    assert not sweeps(result.stdout)
