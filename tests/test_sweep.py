@@ -136,6 +136,29 @@ def test_a_job_finished_in_another_study_is_copied_not_run(project_root, paralle
     parents()
 
 
+def test_keep_maps_false_deletes_a_finished_jobs_maps_and_nothing_else(project_root, parallel_sweep):
+    """A copy made with sweep.keep_maps=false loses its missions' .npy maps; its source (hard links) keeps them."""
+    source = parallel_sweep / "sweeps" / "pair" / "2-global_random-bald_mc-synthetic-s0"
+    overrides = (
+        "planner=global_random",
+        "seed=0",
+        "sweep.name=slim",
+        "tracking.enabled=false",
+        "sweep.keep_maps=false",
+    )
+    result = sweep(project_root, parallel_sweep, *overrides)
+    assert result.returncode == 0, result.stderr[-3000:]
+    copy = parallel_sweep / "sweeps" / "slim" / "0-global_random-bald_mc-synthetic-s0"
+    assert "terrain maps deleted" in result.stderr and "sweep.keep_maps=false" in result.stderr
+    assert not list(copy.glob("data/missions/mission_*/maps")), "the copy's maps are gone"
+    assert len(list(source.glob("data/missions/mission_*/maps/logodds.npy"))) == 2, "the source keeps its own"
+    for kept in ("metrics/evaluation.json", "data/missions/mission_01/path.json", "data/models/model_02/model.pt"):
+        assert (copy / kept).read_bytes() == (source / kept).read_bytes(), kept
+    again = sweep(project_root, parallel_sweep, *overrides)  # finished before: nothing left to delete, no error
+    assert again.returncode == 0 and "finished before with this config" in again.stderr
+    assert "terrain maps deleted" not in again.stderr
+
+
 def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
     client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
     experiment = client.get_experiment_by_name("pair")

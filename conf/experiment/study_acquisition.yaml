@@ -18,6 +18,7 @@ hydra:
       acquisition: bald_mc,bald_ensemble,entropy,novelty,random,uniform
 sweep:
   name: study_acquisition
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
   exclude:
     - {planner.name: coverage, acquisition.name: [bald_ensemble, entropy, novelty, random, uniform]}
 evaluation:

@@ -19,6 +19,7 @@ hydra:
       labelling.pseudo_labels.enabled: false,true
 sweep:
   name: study_labelling
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
 evaluation:
   inference:
     method: deterministic

@@ -24,6 +24,7 @@ hydra:
       labelling.pseudo_labels.enabled: false,true
 sweep:
   name: study_labelling
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
   exclude:
     - {annotator.name: dense, labelling.pseudo_labels.enabled: [true]}
 evaluation:

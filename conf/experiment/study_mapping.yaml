@@ -17,6 +17,7 @@ hydra:
       mapping.sensor_rate_hz: 0,1
 sweep:
   name: study_mapping
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
 evaluation:
   inference:
     method: deterministic

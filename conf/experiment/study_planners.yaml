@@ -19,6 +19,7 @@ hydra:
       acquisition: bald_mc,random,uniform
 sweep:
   name: study_planners
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
   exclude:
     - {planner.name: [coverage, local_random, global_random], acquisition.name: [random, uniform]}
     - {planner.name: [coverage, cmaes, mcts], seed: [0, 1, 2]}  # part 1 (study_planners_core) ran them

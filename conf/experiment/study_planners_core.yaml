@@ -20,6 +20,7 @@ hydra:
       acquisition: bald_mc,random,uniform
 sweep:
   name: study_planners
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
   exclude:
     - {planner.name: coverage, acquisition.name: [random, uniform]}
 evaluation:

@@ -16,6 +16,7 @@ hydra:
       pretrain.enabled: true,false
 sweep:
   name: study_robustness
+  keep_maps: false   # hundreds of jobs on one disk: results, pictures and models stay, the .npy maps go
 evaluation:
   inference:
     method: deterministic

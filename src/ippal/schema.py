@@ -139,6 +139,11 @@ class SweepSection:
     ``tracking``) in another folder under the same sweeps root (another study, or another grid position)
     is copied from there instead of run (:mod:`ippal.pipeline.reuse`), with a parent run of its own in this
     study's MLflow experiment holding the copied results."""
+    keep_maps: bool = True
+    """false: once a job has finished (and whenever a sweep finds it finished, or copies it), delete the
+    fused terrain maps of its missions (``data/missions/mission_*/maps/``, ~13 MB per mission on the
+    synthetic world, two thirds of a job's folder); its results, pictures, paths, labelled sets and models
+    stay. For studies of hundreds of jobs on one disk: :func:`ippal.pipeline.jobs.prune_maps`."""
     exclude: tuple[dict[str, Any], ...] = ()
     """Jobs of the grid not to run: each entry maps config keys (``planner.name``, ``acquisition.name``,
     ``seed``, ...) to a value or a list of values; a job whose config matches every key of one entry is

@@ -109,7 +109,7 @@ def _resolve_dir(path: str) -> Path:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
-    from ippal.pipeline.jobs import finished_job, run_job
+    from ippal.pipeline.jobs import finished_job, prune_maps, run_job
     from ippal.pipeline.reuse import copy_job, find_finished, log_copy_if_copied
 
     _quiet_mlflow()
@@ -142,6 +142,10 @@ def main(cfg: DictConfig) -> float:
     except IppalError as exc:
         logger.error("job %s failed: %s", job_dir.name, exc)
         raise
+    if not cfg.sweep.keep_maps and (freed := prune_maps(job_dir)):
+        logger.info(
+            "job %s: its missions' terrain maps deleted (%.0f MB; sweep.keep_maps=false)", job_dir.name, freed / 1e6
+        )
     summary = (job_dir / "metrics" / "summary.json").read_text()
     import json
 

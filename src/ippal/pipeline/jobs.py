@@ -17,6 +17,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -167,6 +168,21 @@ def results_config(config: DictConfig) -> dict:
     assert isinstance(data, dict)
     data.pop("tracking", None)
     return _set_aside_earlier_behaviour(data)
+
+
+def prune_maps(job_root: Path) -> int:
+    """Delete the fused terrain maps (``data/missions/mission_*/maps/``) of the *finished* job in ``job_root``;
+    the bytes freed (0 for an unfinished job, whose later steps may still read them: ``label@i`` projects
+    pseudo labels from them). Links shared with a copy of the job (:mod:`ippal.pipeline.reuse`) keep their
+    data for the copy."""
+    if not job_complete(job_root):
+        return 0
+    freed = 0
+    for maps in sorted(Layout(job_root).missions.glob("mission_*/maps")):
+        if maps.is_dir() and not maps.is_symlink():
+            freed += sum(f.stat().st_size for f in maps.rglob("*") if f.is_file())
+            shutil.rmtree(maps)
+    return freed
 
 
 STEP_SECONDS = "steps.json"
