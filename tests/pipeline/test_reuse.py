@@ -6,6 +6,8 @@ import json
 import os
 from pathlib import Path
 
+import pytest
+import yaml
 from omegaconf import OmegaConf
 
 from ippal.pipeline.jobs import finished_job
@@ -58,3 +60,31 @@ def test_the_same_config_is_found_in_another_study_and_copied(tmp_path):
     record = json.loads((target / "job.json").read_text())
     assert record["reused_from"] == "planners/4-coverage-bald_mc-synthetic-s3"
     assert record["seconds"] == {"mission@0": 4.0}
+
+
+def test_candidates_of_another_seed_or_planner_are_passed_over_without_the_full_comparison(tmp_path, monkeypatch):
+    """The search reads every finished job's params.yaml: a fast YAML read of the identifying keys first, the
+    OmegaConf comparison only for candidates that share them (and for a file the fast read cannot parse)."""
+    from ippal.pipeline import reuse
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    for n, overrides in enumerate((["seed=4"], ["planner=cmaes"], ["seed=3", "mission.budget_s=300"], ["seed=3"])):
+        _finished(tmp_path / "sweeps" / "s" / f"{n}-job", compose_params(["experiment=tiny", *overrides]), shared)
+    loads = []
+    full = OmegaConf.load
+
+    def counted(path):
+        if isinstance(path, (str, Path)):
+            loads.append(Path(path).parent.name)
+        return full(path)
+
+    monkeypatch.setattr(reuse.OmegaConf, "load", counted)
+    target = tmp_path / "sweeps" / "t" / "0-job"
+    assert find_finished(compose_params(["experiment=tiny", "seed=3"]), tmp_path / "sweeps", target).name == "3-job"
+    assert loads == ["2-job", "3-job"], "seed 4 and cmaes skipped; the budget differs only in the full comparison"
+    (tmp_path / "sweeps" / "s" / "3-job" / "params.yaml").write_text(": not yaml: [")
+    loads.clear()
+    with pytest.raises(yaml.YAMLError):  # unreadable by the fast read: the full comparison fails on it, as before
+        find_finished(compose_params(["experiment=tiny", "seed=3"]), tmp_path / "sweeps", target)
+    assert loads == ["2-job", "3-job"]

@@ -21,6 +21,7 @@ import os
 import shutil
 from pathlib import Path
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import read_json, write_json
@@ -35,15 +36,49 @@ KEPT = (".hydra", "sweep.log")
 """Files of the reusing job's folder that Hydra wrote for this sweep: kept, never copied over."""
 
 
+IDENTITY = (("seed",), ("planner", "name"), ("acquisition", "name"), ("dataset", "name"))
+"""Config keys two jobs with equal results configs share: a candidate whose ``params.yaml`` differs in one
+is passed over after a fast YAML read (libyaml, ~2 ms), without the full comparison (OmegaConf, ~26 ms)."""
+
+
+def _identity(config: object) -> tuple:
+    out = []
+    for path in IDENTITY:
+        value = config
+        for key in path:
+            value = value.get(key) if isinstance(value, dict) else None
+        out.append(value)
+    return tuple(out)
+
+
+def _quick_identity(params_file: Path) -> tuple | None:
+    """:func:`_identity` of a job's ``params.yaml`` (written resolved) by a plain YAML read; None where it
+    cannot be read so (the full comparison then decides, and names the problem)."""
+    try:
+        return _identity(yaml.load(params_file.read_text(encoding="utf-8"), Loader=_LOADER))
+    except (OSError, yaml.YAMLError):
+        return None
+
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path) -> Path | None:
     """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
     ``job_root``, whose results config equals ``params``; None when there is none."""
-    from ippal.pipeline.jobs import finished_job
+    from ippal.pipeline.jobs import job_complete, results_config
 
     here = job_root.resolve()
+    target = results_config(params)
+    identity = _identity(target)
     for record in sorted(sweeps_root.glob(f"*/*/{JOB_RECORD}")):
         folder = record.parent
-        if folder.resolve() != here and finished_job(params, folder):
+        if folder.resolve() == here or not job_complete(folder):
+            continue
+        quick = _quick_identity(folder / "params.yaml")
+        if quick is not None and quick != identity:
+            continue
+        if results_config(OmegaConf.load(folder / "params.yaml")) == target:
             return folder
     return None
 
