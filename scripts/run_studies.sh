@@ -27,7 +27,8 @@
 # shares jobs with another (sweep.reuse copies them) runs with the launcher the other ran with: the
 # synthetic world's planner, acquisition, mapping and robustness studies share jobs with the planner
 # study's part 1, which ran one job at a time, and stay serial; the labelling study (its jobs are its
-# own) and every study on dubai (they share jobs only with each other) run in parallel.
+# own) and every study on dubai (they share jobs only with each other) run in parallel, each after a serial
+# pass with sweep.shared_only=true that computes its shared stages (tile_dataset, pretrain) with every core.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
@@ -60,6 +61,10 @@ for item in "${queue[@]}"; do
         args=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
     fi
     if [[ "$launcher" == parallel && "$parallel" -gt 1 ]]; then
+        # The shared stages first, one at a time with every core, so that parallel jobs never wait for
+        # each other's pre-training (sweep.shared_only).
+        python -m ippal.sweep -m "experiment=$preset" "${args[@]}" sweep.shared_only=true \
+            || echo "warning: the shared stages of $preset ($world) failed" >&2
         args+=("hydra/launcher=joblib" "hydra.launcher.n_jobs=$parallel")
     fi
     python -m ippal.sweep -m "experiment=$preset" "${args[@]}" || echo "warning: $preset ($world) had failed jobs" >&2

@@ -159,6 +159,26 @@ def test_keep_maps_false_deletes_a_finished_jobs_maps_and_nothing_else(project_r
     assert "terrain maps deleted" not in again.stderr
 
 
+def test_shared_only_computes_the_shared_stages_and_no_job(project_root, parallel_sweep):
+    """sweep.shared_only=true (run before a parallel sweep): a new pre-training is computed in the shared folder,
+    the job itself is not run; the job run afterwards reuses it."""
+    shared = parallel_sweep / "sweeps" / "shared"
+    before = set(shared.glob("pretrain-*"))
+    overrides = ("planner=coverage", "seed=0", "pretrain.seed=9", "sweep.name=warm", "tracking.enabled=false")
+    warm = sweep(project_root, parallel_sweep, *overrides, "sweep.shared_only=true")
+    assert warm.returncode == 0, warm.stderr[-3000:]
+    assert "its shared stages are ready" in warm.stderr and "[pretrain] computed in" in warm.stderr
+    new = set(shared.glob("pretrain-*")) - before
+    assert len(new) == 1 and (new.pop() / "complete.json").is_file()
+    job = parallel_sweep / "sweeps" / "warm" / "0-coverage-bald_mc-synthetic-s0"
+    assert not (job / "params.yaml").exists() and not (job / "data").exists(), "the job itself did not run"
+    assert not list(shared.glob(".shared-only-*")), "the scratch folder is gone"
+    run = sweep(project_root, parallel_sweep, *overrides)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "[pretrain] reused from" in run.stderr and "[pretrain] computed in" not in run.stderr
+    assert (job / "job.json").is_file()
+
+
 def test_every_job_appears_once_in_mlflow_with_its_children(parallel_sweep):
     client = MlflowClient(f"sqlite:///{parallel_sweep / 'mlflow.db'}")
     experiment = client.get_experiment_by_name("pair")

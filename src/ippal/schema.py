@@ -139,6 +139,11 @@ class SweepSection:
     ``tracking``) in another folder under the same sweeps root (another study, or another grid position)
     is copied from there instead of run (:mod:`ippal.pipeline.reuse`), with a parent run of its own in this
     study's MLflow experiment holding the copied results."""
+    shared_only: bool = False
+    """true: compute (or find) each job's shared stages (``tile_dataset``, ``pretrain``) in ``shared_dir`` and
+    nothing else. Run one at a time with every core before a parallel sweep of the same grid, so that its
+    jobs do not wait for each other's pre-training (a bald_ensemble pre-training is ~22 minutes):
+    ``scripts/run_studies.sh`` does this for the studies it runs in parallel."""
     keep_maps: bool = True
     """false: once a job has finished (and whenever a sweep finds it finished, or copies it), delete the
     fused terrain maps of its missions (``data/missions/mission_*/maps/``, ~13 MB per mission on the

@@ -27,6 +27,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 from pathlib import Path
@@ -109,7 +110,7 @@ def _resolve_dir(path: str) -> Path:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
-    from ippal.pipeline.jobs import finished_job, prune_maps, run_job
+    from ippal.pipeline.jobs import finished_job, prepare_shared, prune_maps, run_job
     from ippal.pipeline.reuse import copy_job, find_finished, log_copy_if_copied
 
     _quiet_mlflow()
@@ -128,6 +129,13 @@ def main(cfg: DictConfig) -> float:
         rule = excluded_by(params, cfg.sweep.get("exclude") or [])
         if rule is not None:
             logger.info("job %s is excluded by sweep.exclude[%d]: not run", job_dir.name, rule)
+            return float("nan")
+        if cfg.sweep.shared_only:
+            shared_root = _resolve_dir(cfg.sweep.shared_dir)
+            shared_root.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=shared_root, prefix=".shared-only-") as scratch:
+                done = prepare_shared(params, Path(scratch), shared_root)  # links go to the scratch folder
+            logger.info("job %s: its shared stages are ready (%s); sweep.shared_only: not run", job_dir.name, done)
             return float("nan")
         if cfg.sweep.resume and finished_job(params, job_dir):
             logger.info(

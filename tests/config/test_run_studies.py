@@ -27,8 +27,10 @@ def queue(tmp_path: Path, *args: str, jobs: str | None = None) -> subprocess.Com
     return subprocess.run(["bash", str(SCRIPT), *args], capture_output=True, text=True, env=env, check=False)
 
 
-def sweeps(out: str) -> list[str]:
-    return [line.removeprefix("python -m ippal.sweep -m ") for line in out.splitlines() if "ippal.sweep" in line]
+def sweeps(out: str, shared_only: bool = False) -> list[str]:
+    """The sweep command lines (without the shared-only passes, or only those)."""
+    lines = [line.removeprefix("python -m ippal.sweep -m ") for line in out.splitlines() if "ippal.sweep" in line]
+    return [line for line in lines if ("sweep.shared_only=true" in line) == shared_only]
 
 
 def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_path):
@@ -61,7 +63,15 @@ def test_studies_that_copy_serial_jobs_stay_serial_and_the_others_run_two_at_a_t
         assert (JOBLIB not in line) == serial, line
         if not serial:
             assert "hydra.launcher.n_jobs=2" in line
+    out = queue(tmp_path).stdout.splitlines()
+    for k, line in enumerate(out):  # each parallel sweep right after its shared stages' serial pass
+        if JOBLIB in line:
+            warm = out[k - 1]
+            assert warm.endswith("sweep.shared_only=true") and JOBLIB not in warm
+            assert warm.removesuffix(" sweep.shared_only=true") == line.split(f" {JOBLIB}")[0]
+    assert len(sweeps(queue(tmp_path).stdout, shared_only=True)) == sum(JOBLIB in line for line in run)
     assert all(JOBLIB not in line for line in sweeps(queue(tmp_path, jobs="1").stdout))  # all one at a time
+    assert not sweeps(queue(tmp_path, jobs="1").stdout, shared_only=True)
     assert all("n_jobs=3" in line for line in sweeps(queue(tmp_path, "dubai", jobs="3").stdout))
 
 
