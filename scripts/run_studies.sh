@@ -23,12 +23,14 @@
 # cores / IPPAL_STUDY_JOBS torch threads, for the entries marked parallel; 1 runs every study one job at a
 # time with every core (Hydra's basic launcher). On the 2-core machine two 1-thread jobs trained a median
 # 1.28x as many images per second as one 2-thread job (docs/benchmarks.md, "Parallel study jobs"). A CPU
-# result repeats bit for bit only at its thread count (job.json and the records keep it), so a study that
-# shares jobs with another (sweep.reuse copies them) runs with the launcher the other ran with: the
-# synthetic world's planner, acquisition, mapping and robustness studies share jobs with the planner
-# study's part 1, which ran one job at a time, and stay serial; the labelling study (its jobs are its
-# own) and every study on dubai (they share jobs only with each other) run in parallel, each after a serial
-# pass with sweep.shared_only=true that computes its shared stages (tile_dataset, pretrain) with every core.
+# result repeats bit for bit only at its thread count (job.json and the records keep it), and comparisons
+# pair jobs of the same seed, so every job of one seed that a comparison pairs runs with one launcher: the
+# synthetic world's seeds 0-2 of the planner, acquisition, mapping and robustness studies pair with (and
+# copy) the planner study's part 1, which ran one job at a time, and stay serial; seeds 3-4 of the
+# acquisition grid and of the planner study are new on both sides and run in parallel, as do the labelling
+# study (its jobs are its own) and every study on dubai (they share jobs only with each other). Each
+# parallel sweep follows a serial pass with sweep.shared_only=true that computes its shared stages
+# (tile_dataset, pretrain) with every core.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
@@ -43,8 +45,9 @@ queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dub
     dubai:study_labelling_core:study_labelling::parallel
     synthetic:study_labelling:study_labelling::parallel
     dubai:study_labelling:study_labelling::parallel
-    synthetic:study_acquisition:study_acquisition::serial
-    synthetic:study_planners:study_planners::serial
+    synthetic:study_acquisition:study_acquisition:seed=3,4:parallel
+    synthetic:study_planners:study_planners:seed=0,1,2:serial
+    synthetic:study_planners:study_planners:seed=3,4:parallel
     synthetic:study_mapping:study_mapping::serial
     dubai:study_planners:study_planners::parallel
     dubai:study_mapping:study_mapping::parallel

@@ -50,6 +50,12 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
     for study in ("study_planners", "study_mapping", "study_labelling"):  # C1-C4 and issue 13 on both worlds
         assert f"{study} dubai" in presets and study in presets
     assert presets[-1] == "study_robustness"
+    synthetic = [line for line in run if "dataset=dubai" not in line]
+    acquisition = [line for line in synthetic if line.startswith("experiment=study_acquisition")]
+    planners = [line for line in synthetic if line.startswith("experiment=study_planners ")]
+    assert [a.split()[1] for a in acquisition] == ["seed=0,1,2", "seed=3,4"]  # every seed, each once
+    assert [p.split()[1] for p in planners] == ["seed=0,1,2", "seed=3,4"]
+    assert run.index(acquisition[1]) < run.index(planners[1]), "planners' seeds 3-4 copy acquisition's"
     for line in run:
         if "dataset=dubai" in line:
             name = line.split()[0].removeprefix("experiment=").removesuffix("_core")
@@ -58,8 +64,9 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
 
 def test_studies_that_copy_serial_jobs_stay_serial_and_the_others_run_two_at_a_time(tmp_path):
     run = sweeps(queue(tmp_path).stdout)
-    for line in run:
-        serial = "dataset=dubai" not in line and "study_labelling" not in line
+    for line in run:  # jobs of one seed that a comparison pairs run with one launcher
+        new_seeds = "seed=3,4" in line  # synthetic seeds 3-4: nothing of them ran one at a time
+        serial = "dataset=dubai" not in line and "study_labelling" not in line and not new_seeds
         assert (JOBLIB not in line) == serial, line
         if not serial:
             assert "hydra.launcher.n_jobs=2" in line
