@@ -189,6 +189,7 @@ def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
         text
     )
     assert json.loads((dest / "report.json").read_text())["seconds"]["threads"] == {"2": 1, "1": 1}
+    assert "jobs that ran side by side (a parallel launcher, fewer threads each) overlap" in text
 
 
 def test_bad_records_are_named(tmp_path):

@@ -461,7 +461,8 @@ def markdown(summary: dict[str, Any], title: str) -> str:
         threads_text = (
             " Torch threads per job (CPU results repeat bit for bit only at the same count): "
             + ", ".join(f"{k} ({v} job{'' if v == 1 else 's'})" for k, v in threads.items())
-            + "."
+            + ". Job time is each job's own wall-clock time, summed: jobs that ran side by side (a parallel "
+            "launcher, fewer threads each) overlap, so the study took less than that."
             if threads
             else ""
         )
