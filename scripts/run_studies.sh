@@ -25,10 +25,11 @@
 # 1.28x as many images per second as one 2-thread job (docs/benchmarks.md, "Parallel study jobs"). A CPU
 # result repeats bit for bit only at its thread count (job.json and the records keep it), and comparisons
 # pair jobs of the same seed, so every job of one seed that a comparison pairs runs with one launcher: the
-# synthetic world's seeds 0-2 of the planner, acquisition, mapping and robustness studies pair with (and
-# copy) the planner study's part 1, which ran one job at a time, and stay serial; seeds 3-4 of the
-# acquisition grid and of the planner study are new on both sides and run in parallel, as do the labelling
-# study (its jobs are its own) and every study on dubai (they share jobs only with each other). Each
+# synthetic world's seeds 0-2 of the planner and acquisition studies pair with (and copy) the planner
+# study's part 1, which ran one job at a time, and stay serial; seeds 3-4 of the acquisition grid and of
+# the planner study are new on both sides and run in parallel, as do the mapping and robustness studies
+# (seeds 3-5 on the synthetic world, for this reason: they copy the planner study's seeds 3-4), the
+# labelling study (its jobs are its own) and every study on dubai (they share jobs only with each other). Each
 # parallel sweep follows a serial pass with sweep.shared_only=true that computes its shared stages
 # (tile_dataset, pretrain) with every core.
 set -euo pipefail
@@ -48,10 +49,10 @@ queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dub
     synthetic:study_acquisition:study_acquisition:seed=3,4:parallel
     synthetic:study_planners:study_planners:seed=0,1,2:serial
     synthetic:study_planners:study_planners:seed=3,4:parallel
-    synthetic:study_mapping:study_mapping::serial
+    synthetic:study_mapping:study_mapping:seed=3,4,5:parallel
     dubai:study_planners:study_planners::parallel
     dubai:study_mapping:study_mapping::parallel
-    synthetic:study_robustness:study_robustness::serial
+    synthetic:study_robustness:study_robustness:seed=3,4,5:parallel
 )
 for item in "${queue[@]}"; do
     IFS=: read -r world preset name first launcher <<<"$item"

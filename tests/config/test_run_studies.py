@@ -8,6 +8,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import yaml
 
 from tests.conftest import PROJECT_ROOT
 
@@ -33,6 +34,17 @@ def sweeps(out: str, shared_only: bool = False) -> list[str]:
     return [line for line in lines if ("sweep.shared_only=true" in line) == shared_only]
 
 
+def seeds_of(line: str) -> set[int]:
+    """The seeds a sweep command line runs: its ``seed=`` override, else its preset's sweeper list."""
+    words = line.split()
+    for word in words:
+        if word.startswith("seed="):
+            return {int(s) for s in word.removeprefix("seed=").split(",")}
+    preset = words[0].removeprefix("experiment=")
+    config = yaml.safe_load((PROJECT_ROOT / "conf" / "experiment" / f"{preset}.yaml").read_text())
+    return {int(s) for s in str(config["hydra"]["sweeper"]["params"]["seed"]).split(",")}
+
+
 def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_path):
     run = sweeps(queue(tmp_path).stdout)
     presets = [
@@ -56,6 +68,10 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
     assert [a.split()[1] for a in acquisition] == ["seed=0,1,2", "seed=3,4"]  # every seed, each once
     assert [p.split()[1] for p in planners] == ["seed=0,1,2", "seed=3,4"]
     assert run.index(acquisition[1]) < run.index(planners[1]), "planners' seeds 3-4 copy acquisition's"
+    for study in ("study_mapping", "study_robustness"):  # they copy the planner study's seeds 3-4
+        (line,) = [line for line in synthetic if line.startswith(f"experiment={study} ")]
+        assert seeds_of(line) == {3, 4, 5} and run.index(planners[1]) < run.index(line)
+        assert seeds_of(line.split()[0]) == {3, 4, 5}, f"{study}'s preset runs the seeds the queue runs"
     for line in run:
         if "dataset=dubai" in line:
             name = line.split()[0].removeprefix("experiment=").removesuffix("_core")
@@ -65,8 +81,9 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
 def test_studies_that_copy_serial_jobs_stay_serial_and_the_others_run_two_at_a_time(tmp_path):
     run = sweeps(queue(tmp_path).stdout)
     for line in run:  # jobs of one seed that a comparison pairs run with one launcher
-        new_seeds = "seed=3,4" in line  # synthetic seeds 3-4: nothing of them ran one at a time
-        serial = "dataset=dubai" not in line and "study_labelling" not in line and not new_seeds
+        # the synthetic seeds 0-2 pair with the planner study's part 1, which ran one job at a time
+        pairs_with_part_1 = bool(seeds_of(line) & {0, 1, 2})
+        serial = "dataset=dubai" not in line and "study_labelling" not in line and pairs_with_part_1
         assert (JOBLIB not in line) == serial, line
         if not serial:
             assert "hydra.launcher.n_jobs=2" in line

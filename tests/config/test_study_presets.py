@@ -78,14 +78,18 @@ def test_mapping_and_robustness_grids_compose(preset, count):
     grid = jobs(preset)
     assert len(grid) == stated_count(preset) == count
     sweep_keys = [k for k in grid[0] if k not in ("seed", "planner.name", "acquisition.name")]
+    assert {j["seed"] for j in grid} == {3, 4, 5}, "seeds whose copied jobs ran two at a time (run_studies.sh)"
+    composed = 0
     for job in grid:
-        if job["seed"] != 0 or job["planner.name"] != "cmaes":
+        if job["seed"] != 3 or job["planner.name"] != "cmaes":
             continue  # one seed and planner: every value of the study's own factors
+        composed += 1
         overrides = [f"experiment={preset}", "planner=cmaes", *(f"{k}={job[k]}" for k in sweep_keys)]
         cfg = compose(overrides, CONF, config_name="sweep")  # validates the whole tree
         for k in sweep_keys:
             assert OmegaConf.select(cfg, k) == job[k]
         assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == preset
+    assert composed == count // 9  # 3 seeds x 3 planners
 
 
 def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels_but_dense():

@@ -239,7 +239,7 @@ def test_dubai_one_pair_is_inconclusive_and_its_other_studies_are_not_measured(d
     )
     assert (
         dubai["C2"]["commands"][0]
-        == "python -m ippal.sweep -m experiment=study_mapping dataset=dubai sweep.name=study_mapping_dubai"
+        == "python -m ippal.sweep -m experiment=study_mapping dataset=dubai seed=0,1,2 sweep.name=study_mapping_dubai"
     )
 
 
@@ -257,8 +257,8 @@ def test_the_page(root, data):
     assert "67 (3/3 seeds; coverage ends at 100) | above |" in text
     assert "+0.030 (n=1, no interval)" in text  # dubai: (0.34 - 0.30) * 2 / 4 + (0.39 - 0.35) / 4
     assert (
-        "python -m ippal.sweep -m experiment=study_acquisition dataset=dubai sweep.name=study_acquisition_dubai\n"
-        in text
+        "python -m ippal.sweep -m experiment=study_acquisition dataset=dubai seed=0,1,2"
+        " sweep.name=study_acquisition_dubai\n" in text
     )
     assert "Verdict rule:" in text and (root / "study_planners" / "report.md").is_file()
 

@@ -359,9 +359,10 @@ def study_folders(root: Path, study: str) -> list[Path]:
 
 
 def sweep_commands(study: str, world: str) -> list[str]:
-    """The commands that produce ``study``'s records in ``world``."""
+    """The commands that produce ``study``'s records in ``world`` (another world than the synthetic one: seeds
+    0-2, in a sweep folder of its own, as ``scripts/run_studies.sh`` runs it)."""
     name = study if world == "synthetic" else f"{study}_{world}"
-    extra = "" if world == "synthetic" else f" dataset={world} sweep.name={name}"
+    extra = "" if world == "synthetic" else f" dataset={world} seed=0,1,2 sweep.name={name}"
     return [f"python -m ippal.sweep -m experiment={preset}{extra}" for preset in SWEEPS[study]] + [
         f"python -m ippal.report.study --collect sweeps/{name} docs/studies/{name}",
         "python -m ippal.report.study --all docs/studies  # every study report and this page",
