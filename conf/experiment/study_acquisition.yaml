@@ -9,7 +9,7 @@
 #   python -m ippal.sweep -m experiment=study_acquisition
 #   python -m ippal.report.study --collect sweeps/study_acquisition docs/studies/study_acquisition
 #   python -m ippal.report.study docs/studies/study_acquisition
-# Dubai: add `dataset=dubai sweep.name=study_acquisition_dubai`.
+# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_acquisition_dubai`.
 hydra:
   sweeper:
     params:

@@ -9,7 +9,7 @@
 #   python -m ippal.sweep -m experiment=study_labelling
 #   python -m ippal.report.study --collect sweeps/study_labelling docs/studies/study_labelling
 #   python -m ippal.report.study --cost pixels docs/studies/study_labelling
-# Dubai: add `dataset=dubai sweep.name=study_labelling_dubai` to both sweeps.
+# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_labelling_dubai` to both sweeps.
 hydra:
   sweeper:
     params:

@@ -10,7 +10,7 @@
 #   python -m ippal.sweep -m experiment=study_planners
 #   python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 #   python -m ippal.report.study docs/studies/study_planners
-# Dubai: add `dataset=dubai sweep.name=study_planners_dubai` to both sweeps.
+# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_planners_dubai` to both sweeps.
 hydra:
   sweeper:
     params:

@@ -10,7 +10,7 @@
 #   python -m ippal.sweep -m experiment=study_planners
 #   python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 #   python -m ippal.report.study docs/studies/study_planners     # the report from the committed records
-# Dubai: add `dataset=dubai sweep.name=study_planners_dubai` to both sweeps and collect into
+# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_planners_dubai` to both sweeps and collect into
 # docs/studies/study_planners_dubai.
 hydra:
   sweeper:
