@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from mlflow.tracking import MlflowClient
 
+from ippal.pipeline.label_cost import ROW_KEYS
 from ippal.report.study import summarise
 from ippal.report.sweep import write_report
 
@@ -134,6 +135,48 @@ def test_a_job_finished_in_another_study_is_copied_not_run(project_root, paralle
     third = sweep(project_root, parallel_sweep, *overrides)
     assert third.stderr.count("finished before with this config") == 2, third.stderr[-3000:]
     parents()
+
+
+def test_a_job_finished_before_label_costs_were_recorded_is_copied_and_logged(project_root, parallel_sweep, tmp_path):
+    """A source job whose results hold no label cost (evaluate of an earlier version: no ``labelled_pixels``
+    in its rows, no pixel AUC) is copied with tracking on; a copy that fails for another reason is named
+    in the log when it fails, not only at the end of the sweep."""
+    import shutil
+
+    source = parallel_sweep / "sweeps" / "pair" / "0-coverage-bald_mc-synthetic-s0"
+    older = tmp_path / "sweeps" / "older" / source.name
+    shutil.copytree(source, older, symlinks=True)
+    evaluation = json.loads((older / "metrics" / "evaluation.json").read_text())
+    assert all(set(ROW_KEYS) <= set(r) for r in evaluation["iterations"])
+    evaluation["iterations"] = [{k: v for k, v in r.items() if k not in ROW_KEYS} for r in evaluation["iterations"]]
+    (older / "metrics" / "evaluation.json").write_text(json.dumps(evaluation))
+    summary = json.loads((older / "metrics" / "summary.json").read_text())
+    for key in (*ROW_KEYS, "auc_pixels"):
+        summary.pop(key)
+    (older / "metrics" / "summary.json").write_text(json.dumps(summary))
+
+    copied = sweep(project_root, tmp_path, "planner=coverage", "seed=0", "sweep.name=newer")
+    assert copied.returncode == 0, copied.stderr[-3000:]
+    assert "copied, not run again" in copied.stderr
+    client = MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    (parent,) = client.search_runs(
+        [client.get_experiment_by_name("newer").experiment_id], "tags.`ippal.step` = 'experiment'"
+    )
+    assert parent.info.status == "FINISHED" and parent.data.tags["ippal.reused_from"] == f"older/{source.name}"
+    assert parent.data.metrics["final/miou"] == pytest.approx(summary["final"]["miou"])
+    assert not [k for k in parent.data.metrics if k.startswith(("cost/", "auc_pixels/"))], "no cost invented"
+
+    broken = tmp_path / "sweeps" / "older" / "1-coverage-bald_mc-synthetic-s1"
+    shutil.copytree(parallel_sweep / "sweeps" / "pair" / broken.name, broken, symlinks=True)
+    (broken / "metrics" / "summary.json").write_text('{"auc": {"miou": 0.5}}')  # no "final": copying it fails
+    failed = sweep(project_root, tmp_path, "planner=coverage", "seed=1,0", "sweep.name=newest")
+    assert failed.returncode != 0
+    log = failed.stderr
+    assert "job 0-coverage-bald_mc-synthetic-s1 failed with an unexpected error" in log, log[-3000:]
+    assert "KeyError: 'final'" in log
+    assert log.index("failed with an unexpected error") < log.index("job 1-coverage-bald_mc-synthetic-s0"), (
+        "named when it fails, before the next job"
+    )
 
 
 def test_keep_maps_false_deletes_a_finished_jobs_maps_and_nothing_else(project_root, parallel_sweep):

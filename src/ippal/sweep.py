@@ -150,6 +150,11 @@ def main(cfg: DictConfig) -> float:
     except IppalError as exc:
         logger.error("job %s failed: %s", job_dir.name, exc)
         raise
+    except Exception:
+        # Hydra's basic launcher runs every job of the sweep before it raises a failed job's error, and
+        # says nothing about it until then: name the job, with the traceback (a bug, not bad input), now.
+        logger.exception("job %s failed with an unexpected error", job_dir.name)
+        raise
     if not cfg.sweep.keep_maps and (freed := prune_maps(job_dir)):
         logger.info(
             "job %s: its missions' terrain maps deleted (%.0f MB; sweep.keep_maps=false)", job_dir.name, freed / 1e6
@@ -288,7 +293,7 @@ class SweepCallback(Callback):
                     sweep_dir = _original_cwd() / sweep_dir
                 if any(sweep_dir.glob("*/metrics/evaluation.json")):
                     write_report(sweep_dir, experiment_params(config))
-                else:  # every job excluded (sweep.exclude); failed jobs stop the sweep before this
+                else:  # every job excluded (sweep.exclude); a failed job skips this (its error ends the sweep)
                     logger.warning("no job of %s has results: no report written", sweep_dir)
         finally:
             self._stop_server()

@@ -210,25 +210,28 @@ def log_results(
     for a job copied from another study (:mod:`ippal.pipeline.reuse`), with ``run_handle`` its ``copied`` run.
 
     Per row at step = labelled images: ``test/...`` and the recorded label cost (``cost/...``); with
-    ``by_pixels`` also ``test_by_pixels/...`` at step = human pixels.
+    ``by_pixels`` also ``test_by_pixels/...`` at step = human pixels. Results written before label costs
+    were recorded (a copied job of an earlier study: no ``labelled_pixels`` in its rows, no ``auc_pixels``
+    in its summary) log no cost, as a row whose cost is None.
     """
     parent = tracker.parent()
     per_step: list[tuple[int, dict[str, float]]] = []
     for r in rows:
         metrics = {f"test/{k}": r[k] for k in CURVE_KEYS}
         metrics.update({f"test/iou/{c}": v for c, v in r["per_class_iou"].items()})
-        costs = {f"cost/{name}": r[key or name] for name, key in COST_METRICS if r[key or name] is not None}
+        costs = {f"cost/{name}": r.get(key or name) for name, key in COST_METRICS}
+        costs = {k: v for k, v in costs.items() if v is not None}
         per_step.append((r["labelled_images"], {**metrics, **costs}))
         run_handle.log_metrics({**metrics, **costs}, step=r["labelled_images"])
-        if by_pixels and r["labelled_pixels"] is not None:
+        if by_pixels and r.get("labelled_pixels") is not None:
             by = {f"test_by_pixels/{k}": r[k] for k in CURVE_KEYS}
             per_step.append((int(r["labelled_pixels"]), by))
             run_handle.log_metrics(by, step=int(r["labelled_pixels"]))
     per_step.append((0, {f"final/{k}": v for k, v in summary["final"].items()}))
-    final_cost = {f"final/{name}": summary[key or name] for name, key in COST_METRICS}
+    final_cost = {f"final/{name}": summary.get(key or name) for name, key in COST_METRICS}
     per_step.append((0, {k: v for k, v in final_cost.items() if v is not None}))
     per_step.append((0, {f"auc/{k}": v for k, v in summary["auc"].items()}))
-    if summary["auc_pixels"] is not None:
+    if summary.get("auc_pixels") is not None:
         per_step.append((0, {f"auc_pixels/{k}": v for k, v in summary["auc_pixels"].items()}))
     per_step.append(
         (0, {f"signal/{k}": v for k, v in summary["signal"].items() if k != "missions" and math.isfinite(v)})
