@@ -179,6 +179,76 @@ def test_a_job_finished_before_label_costs_were_recorded_is_copied_and_logged(pr
     )
 
 
+def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(project_root, parallel_sweep, tmp_path):
+    """The pair's records collected (each with the digest of its job's config); on a machine without the
+    sweeps folder, the same jobs are restored from the records in seconds, nothing runs, and collecting the
+    restored folders gives the same records back (as a copy for another study)."""
+    from omegaconf import OmegaConf
+
+    from ippal.pipeline.jobs import finished_job, results_digest
+    from ippal.pipeline.restore import find_recorded
+    from ippal.report.records import collect
+
+    records = tmp_path / "docs" / "studies"
+    collect(parallel_sweep / "sweeps" / "pair", records / "pair")
+    source = parallel_sweep / "sweeps" / "pair" / "1-coverage-bald_mc-synthetic-s1"
+    digest = json.loads((source / "job.json").read_text())["results_digest"]
+    assert digest == results_digest(OmegaConf.load(source / "params.yaml"))
+    (record,) = [p for p in (records / "pair" / "jobs").glob("coverage-*-s1-*.json")]
+    assert json.loads(record.read_text())["results_digest"] == digest
+    other = OmegaConf.load(source / "params.yaml")
+    other.seed = 7
+    assert find_recorded(other, records) is None, "another config finds no record"
+
+    fresh = tmp_path / "machine"
+    fresh.mkdir()
+    restored = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
+    assert restored.returncode == 0, restored.stderr[-3000:]
+    assert "restored, not run again" in restored.stderr and "mission 0:" not in restored.stderr, "nothing ran"
+    job = fresh / "sweeps" / "pair" / "0-coverage-bald_mc-synthetic-s1"
+    written = json.loads((job / "job.json").read_text())
+    assert written["restored_from"] == str(record) and "reused_from" not in written
+    assert finished_job(OmegaConf.load(job / "params.yaml"), job)
+    rows = json.loads((source / "metrics" / "evaluation.json").read_text())["iterations"]
+    assert json.loads((job / "metrics" / "evaluation.json").read_text())["iterations"] == rows
+    again = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
+    assert "finished before with this config" in again.stderr, again.stderr[-3000:]
+
+    copy = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=later", "sweep.records=null")
+    assert "copied, not run again" in copy.stderr, "the restored folder is a finished job to copy"
+    collect(fresh / "sweeps" / "pair", tmp_path / "back")
+    (back,) = (tmp_path / "back" / "jobs").glob("*.json")
+    original, returned = json.loads(record.read_text()), json.loads(back.read_text())
+    returned["job"] = original["job"]  # the folder's number in the other sweep
+    assert returned == original, "the record survives the round trip"
+
+
+def test_stamping_a_record_gives_the_digest_of_its_sweep_job(project_root, parallel_sweep, tmp_path):
+    """A record collected before digests were recorded gets, from its study's overrides and its own factors,
+    the digest its sweep job has; a record the overrides do not describe is refused, by name."""
+    from ippal.core.errors import DataError
+    from ippal.pipeline.restore import stamp_records
+    from ippal.report.records import collect
+
+    collect(parallel_sweep / "sweeps" / "pair", tmp_path / "pair")
+    files = sorted((tmp_path / "pair" / "jobs").glob("*.json"))
+    digests = {}
+    for path in files:
+        data = json.loads(path.read_text())
+        digests[path.name] = data.pop("results_digest")
+        path.write_text(json.dumps(data))
+    assert stamp_records(tmp_path / "pair", ["experiment=tiny"]) == files
+    assert {p.name: json.loads(p.read_text())["results_digest"] for p in files} == digests
+    assert stamp_records(tmp_path / "pair", ["experiment=tiny"]) == [], "stamped once"
+
+    data = json.loads(files[0].read_text())
+    data.pop("results_digest")
+    data["config"]["evaluation.inference"] = "ensemble"  # the tiny jobs were tested with MC dropout
+    files[0].write_text(json.dumps(data))
+    with pytest.raises(DataError, match=r"evaluation.inference is 'ensemble', the composed job's 'mc_dropout'"):
+        stamp_records(tmp_path / "pair", ["experiment=tiny"])
+
+
 def test_keep_maps_false_deletes_a_finished_jobs_maps_and_nothing_else(project_root, parallel_sweep):
     """A copy made with sweep.keep_maps=false loses its missions' .npy maps; its source (hard links) keeps them."""
     source = parallel_sweep / "sweeps" / "pair" / "2-global_random-bald_mc-synthetic-s0"

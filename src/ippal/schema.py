@@ -139,6 +139,12 @@ class SweepSection:
     ``tracking``) in another folder under the same sweeps root (another study, or another grid position)
     is copied from there instead of run (:mod:`ippal.pipeline.reuse`), with a parent run of its own in this
     study's MLflow experiment holding the copied results."""
+    records: str | None = "docs/studies"
+    """With ``resume``: the folder of committed study records (``<study>/jobs/*.json``, relative to where the
+    sweep was started). A job finished neither in its own folder nor, for ``reuse``, elsewhere under the
+    sweeps root, whose results digest a record there holds, is restored from that record (results only:
+    :mod:`ippal.pipeline.restore`) instead of run: a lost sweeps folder does not run finished jobs again.
+    null: never."""
     shared_only: bool = False
     """true: compute (or find) each job's shared stages (``tile_dataset``, ``pretrain``) in ``shared_dir`` and
     nothing else. Run one at a time with every core before a parallel sweep of the same grid, so that its

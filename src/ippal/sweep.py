@@ -16,7 +16,9 @@ with the job's status. After the sweep it writes the comparison report (:mod:`ip
 Resuming: the same command again skips every job whose folder holds its finished results
 (:func:`ippal.pipeline.jobs.finished_job`; ``sweep.resume=false`` runs them again), on any launcher.
 A job whose config finished in another study under the same sweeps root is copied from there
-(:mod:`ippal.pipeline.reuse`; ``sweep.reuse=false`` runs it).
+(:mod:`ippal.pipeline.reuse`; ``sweep.reuse=false`` runs it). A job whose folder is gone but whose
+record is committed under ``sweep.records`` (``docs/studies``) is restored from it, results only
+(:mod:`ippal.pipeline.restore`; ``sweep.records=null`` runs it).
 """
 
 from __future__ import annotations
@@ -111,6 +113,7 @@ def _resolve_dir(path: str) -> Path:
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
     from ippal.pipeline.jobs import finished_job, prepare_shared, prune_maps, run_job
+    from ippal.pipeline.restore import find_recorded, restore_job
     from ippal.pipeline.reuse import copy_job, find_finished, log_copy_if_copied
 
     _quiet_mlflow()
@@ -122,6 +125,7 @@ def main(cfg: DictConfig) -> float:
     if os.environ.get(SETUP_ERROR_ENV):
         raise IppalError(f"the sweep's MLflow set-up failed, no job runs: {os.environ[SETUP_ERROR_ENV]}")
     params = experiment_params(cfg)
+    records = _resolve_dir(cfg.sweep.records) if cfg.sweep.records else None
     try:
         from ippal.schema import validate_experiment
 
@@ -145,6 +149,8 @@ def main(cfg: DictConfig) -> float:
             log_copy_if_copied(params, job_dir)
         elif cfg.sweep.resume and cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
             copy_job(source, job_dir, params)
+        elif cfg.sweep.resume and records is not None and (record := find_recorded(params, records)):
+            restore_job(record, job_dir, params)
         else:
             run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), resume=cfg.sweep.resume)
     except IppalError as exc:

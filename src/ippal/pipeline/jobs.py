@@ -29,7 +29,7 @@ from ippal.core.jsonio import read_json, write_json
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import Step, run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
-from ippal.report.records import JOB_RECORD, job_complete
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, job_complete
 
 logger = logging.getLogger(__name__)
 
@@ -170,6 +170,15 @@ def results_config(config: DictConfig) -> dict:
     return _set_aside_earlier_behaviour(data)
 
 
+def results_digest(params: DictConfig) -> str:
+    """16 hex digits of SHA-256 over :func:`results_config` of ``params`` (sorted JSON): equal for two job
+    configs exactly when :func:`finished_job` counts them the same. ``job.json`` and the job's record keep
+    it, so that a committed record stands for its job when the job's folder is gone
+    (:mod:`ippal.pipeline.restore`)."""
+    text = json.dumps(results_config(params), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def prune_maps(job_root: Path) -> int:
     """Delete the fused terrain maps (``data/missions/mission_*/maps/``) of the *finished* job in ``job_root``;
     the bytes freed (0 for an unfinished job, whose later steps may still read them: ``label@i`` projects
@@ -274,5 +283,6 @@ def run_job(
     if earlier:
         record["resumed_after"] = list(earlier)  # steps an earlier attempt of this job finished
     record["threads"] = torch.get_num_threads()  # CPU results are bit-identical only for the same count
+    record[DIGEST_KEY] = results_digest(params)
     write_json(job_root / JOB_RECORD, record)
     return seconds

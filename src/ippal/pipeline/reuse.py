@@ -25,7 +25,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import read_json, write_json
-from ippal.report.records import JOB_RECORD
+from ippal.report.records import DIGEST_KEY, JOB_RECORD
 
 logger = logging.getLogger(__name__)
 
@@ -90,11 +90,8 @@ def _link_or_copy(source: str, target: str) -> None:
         shutil.copy2(source, target)
 
 
-def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
-    """Make ``job_root`` a finished copy of the job in ``source`` (see the module docstring).
-
-    Whatever an earlier, unfinished attempt left in ``job_root`` (but :data:`KEPT`) is removed first.
-    """
+def clear_job_folder(job_root: Path) -> None:
+    """Create ``job_root``, or empty it of everything but :data:`KEPT` (what an unfinished attempt left)."""
     job_root.mkdir(parents=True, exist_ok=True)
     for entry in job_root.iterdir():
         if entry.name in KEPT:
@@ -103,6 +100,14 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
             shutil.rmtree(entry)
         else:
             entry.unlink()
+
+
+def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
+    """Make ``job_root`` a finished copy of the job in ``source`` (see the module docstring).
+
+    Whatever an earlier, unfinished attempt left in ``job_root`` (but :data:`KEPT`) is removed first.
+    """
+    clear_job_folder(job_root)
     for entry in sorted(source.iterdir()):
         if entry.name in (*KEPT, JOB_RECORD, "params.yaml"):
             continue
@@ -113,8 +118,11 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
         else:
             _link_or_copy(str(entry), str(job_root / entry.name))
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    from ippal.pipeline.jobs import results_digest
+
     record = read_json(source / JOB_RECORD)
     record["reused_from"] = f"{source.parent.name}/{source.name}"
+    record[DIGEST_KEY] = results_digest(params)
     log_copy(params, job_root, record["reused_from"])
     write_json(job_root / JOB_RECORD, record)
     logger.info("job %s: the same config finished in %s: copied, not run again", job_root.name, source)

@@ -14,9 +14,9 @@ The time left is the median seconds of the study's jobs run in their own folder,
 acquisition where such jobs finished, else over all of them, times the jobs unfinished or to run, divided
 by the jobs the sweep's launcher runs at once (joblib's ``n_jobs``; 1 for the basic launcher).
 With ``--copies`` each waiting point's config is composed as the sweep composes it and looked up among the
-finished jobs of the sweeps folder (:func:`ippal.pipeline.reuse.find_finished`): those the sweep will copy
-(``sweep.reuse``) count apart and add no time (about a second per waiting job); without it they count
-as to run.
+finished jobs of the sweeps folder (:func:`ippal.pipeline.reuse.find_finished`) and the committed records
+(``sweep.records``, :func:`ippal.pipeline.restore.find_recorded`): those the sweep will copy (``sweep.reuse``)
+or restore count apart and add no time (about a second per waiting job); without it they count as to run.
 """
 
 from __future__ import annotations
@@ -131,9 +131,15 @@ def _copy_source(point: dict[str, str], study: Path) -> Path | None:
 
     if CONF_DIR is None:
         raise IppalError("--copies composes the jobs' configs: run it inside the project (or set IPPAL_CONF)")
+    from ippal.pipeline.restore import find_recorded
+
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose("sweep", overrides=[f"{k}={v}" for k, v in point.items()])
-    return find_finished(experiment_params(cfg), study.parent, study / "(not started)")
+    params = experiment_params(cfg)
+    found = find_finished(params, study.parent, study / "(not started)")
+    if found is None and cfg.sweep.get("records"):  # relative to where the sweep is started, as it resolves it
+        found = find_recorded(params, Path(cfg.sweep.records))
+    return found
 
 
 def study_progress(study: Path, copies: bool = False) -> StudyProgress:

@@ -16,6 +16,9 @@ never from the sweep folders, which stay on the machine that ran them. A record 
   keyed by their folder so that a study counts each once);
 * ``reused_from`` (only where set): the ``<study>/<job>`` folder a job was copied from because it had the
   same config (:mod:`ippal.pipeline.reuse`); its seconds are those of that run;
+* ``results_digest`` (records collected before 2026-12-16 were given theirs by
+  ``python -m ippal.pipeline.restore``): :func:`ippal.pipeline.jobs.results_digest` of the job's config, by
+  which a sweep whose job folder is gone finds its finished results here (:mod:`ippal.pipeline.restore`);
 * ``threads`` (only where ``job.json`` recorded it): the job's torch intra-op threads. CPU results are
   bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``.
 
@@ -42,6 +45,9 @@ logger = logging.getLogger(__name__)
 
 JOB_RECORD = "job.json"
 """Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
+
+DIGEST_KEY = "results_digest"
+"""The job's results digest (:func:`ippal.pipeline.jobs.results_digest`) in ``job.json`` and in its record."""
 
 IDENTITY: tuple[tuple[str, str, Any], ...] = (
     ("planner", "planner.name", None),
@@ -97,6 +103,10 @@ class JobRecord:
     threads: int | None = None
     """The torch threads the job ran with (``job.json``); None where not recorded (jobs finished before
     2026-12-15, all run by the basic launcher on the 2-core machine)."""
+    results_digest: str | None = None
+    """:func:`ippal.pipeline.jobs.results_digest` of the job's config (:data:`DIGEST_KEY`): a sweep whose
+    job has this digest takes the record for its finished results (:mod:`ippal.pipeline.restore`); None in
+    records collected before digests were recorded and not stamped since."""
 
     @property
     def seed(self) -> int:
@@ -136,6 +146,8 @@ class JobRecord:
             out["reused_from"] = self.reused_from
         if self.threads is not None:
             out["threads"] = self.threads
+        if self.results_digest is not None:
+            out[DIGEST_KEY] = self.results_digest
         return out
 
 
@@ -169,15 +181,18 @@ def record_of(job_root: Path) -> JobRecord:
     seconds = round(sum(float(v) for v in steps.values()), 1) if steps else None
     summary_path = job_root / "metrics" / "summary.json"
     summary = read_json(summary_path) if summary_path.is_file() else {}
+    from ippal.pipeline.jobs import results_digest  # it imports this module
+
     return JobRecord(
         job_root.name,
         config,
         list(evaluation["iterations"]),
         summary,
         seconds,
-        _shared(job_root),
+        _shared(job_root) or {str(k): float(v) for k, v in (record.get("shared_seconds") or {}).items()},
         record.get("reused_from"),
         _threads(record.get("threads"), job_root / JOB_RECORD),
+        results_digest(params),
     )
 
 
@@ -265,6 +280,7 @@ def load_record(path: Path) -> JobRecord:
         {str(k): float(v) for k, v in (seconds.get("shared") or {}).items() if v is not None},
         data.get("reused_from"),
         _threads(data.get("threads"), path),
+        data.get(DIGEST_KEY),
     )
 
 
