@@ -59,6 +59,8 @@ def test_a_record_of_another_study_is_restored_as_a_copy(tmp_path):
     restore_job(source, target, params)
     assert finished_job(params, target)
     assert not (target / "data").exists() and (target / ".hydra").is_dir()
+    for plot in ("active_learning.png", "per_class_iou.png"):
+        assert (target / "plots" / plot).stat().st_size > 5_000, plot
     written = json.loads((target / "job.json").read_text())
     assert written["reused_from"] == "planners/3-coverage-bald_mc-synthetic-s3"
     assert written["restored_from"] == str(source)

@@ -248,8 +248,7 @@ def log_results(
         layout.metrics / "summary.json",
         layout.metrics / "evaluation.json",
     ):
-        if path.is_file():  # a job restored from its record (ippal.pipeline.restore) has no plots
-            parent.log_artifact(path, "results")
+        parent.log_artifact(path, "results")
     for k in range(num_missions):
         pictures = layout.mission_pictures(k)
         if pictures.is_dir():

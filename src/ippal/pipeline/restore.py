@@ -9,7 +9,8 @@ again, a sweep job that is finished neither in its own folder nor elsewhere unde
 on). If it finds one, it writes a *results-only* job folder from it: ``params.yaml`` (the job's config),
 ``metrics/evaluation.json`` and ``metrics/summary.json`` (the record's rows and summary) and, last,
 ``job.json`` naming the record (``restored_from``) and, for a record of another study, the job it was
-copied from (``reused_from``). The folder has no models, labelled sets or pictures; it is a finished job
+copied from (``reused_from``), with the two result plots drawn from the rows as ``evaluate`` draws them.
+The folder has no models, labelled sets or mission pictures; it is a finished job
 for :func:`ippal.pipeline.jobs.finished_job`, for collecting (which writes the same record back) and for
 copies into further studies.
 
@@ -71,6 +72,7 @@ def restore_job(record_path: Path, job_root: Path, params: DictConfig) -> None:
         {"inference": config.get("evaluation.inference"), "iterations": data["iterations"]},
     )
     write_json(layout.metrics / "summary.json", data.get("summary") or {})
+    _plot(params, data["iterations"], layout)
     seconds = data.get("seconds") or {}
     record: dict[str, Any] = {
         "seconds": {} if seconds.get("job") is None else {"job": seconds["job"]},
@@ -92,6 +94,29 @@ def restore_job(record_path: Path, job_root: Path, params: DictConfig) -> None:
         "job %s: its results are in the committed record %s (its folder is gone): restored, not run again",
         job_root.name,
         record_path,
+    )
+
+
+def _plot(params: DictConfig, rows: list[dict], layout: Any) -> None:
+    """``plots/active_learning.png`` and ``plots/per_class_iou.png`` of the record's rows, as ``evaluate`` draws
+    them (against labelled images where the rows hold no pixel cost)."""
+    from ippal.config.params import typed_section
+    from ippal.core.atomic import atomic_write_bytes
+    from ippal.pipeline.evaluate import COST_X, _title
+    from ippal.pipeline.evaluation_config import EvaluationConfig
+    from ippal.report.curves import curve_figure_png, per_class_figure_png
+
+    axis = typed_section(params, "evaluation", EvaluationConfig, required=False).cost_axis
+    if axis == "pixels" and any(r.get("labelled_pixels") is None for r in rows):
+        axis = "images"
+    x_key, title = COST_X[axis], _title(params)
+    layout.plots.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(
+        layout.plots / "active_learning.png", curve_figure_png({title: rows}, f"active learning: {title}", x_key=x_key)
+    )
+    classes = list(rows[0]["per_class_iou"])
+    atomic_write_bytes(
+        layout.plots / "per_class_iou.png", per_class_figure_png(rows, classes, f"test IoU: {title}", x_key=x_key)
     )
 
 
