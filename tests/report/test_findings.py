@@ -56,13 +56,15 @@ def ci(values: list[float]) -> tuple[float, float]:
     return m, T_975_2 * s / math.sqrt(3)
 
 
-def write_job(folder: Path, config: dict, curve: tuple[float, float], seed: int) -> None:
+def write_job(folder: Path, config: dict, curve: tuple[float, float], seed: int, copied: bool = False) -> None:
     rows = [
         {"iteration": k, "labelled_images": x, "miou": y}
         for k, (x, y) in enumerate(zip((0, 50, 100), (0.3, *curve), strict=True))
     ]
     name = f"{config['planner']}-{config['acquisition']}-{config['dataset']}-s{seed}-{len(list(folder.glob('*')))}"
     record = {"config": {**config, "seed": seed}, "iterations": rows, "job": name, "seconds": {"job": 300.0}}
+    if copied:
+        record["reused_from"] = f"study_planners/{name}"
     folder.mkdir(parents=True, exist_ok=True)
     (folder / f"{name}.json").write_text(json.dumps(record))
 
@@ -91,7 +93,7 @@ def root(tmp_path_factory) -> Path:
     for acquisition, curves in ACQUISITION.items():
         for seed, curve in enumerate(curves):
             config = {"planner": "cmaes", "acquisition": acquisition, "dataset": "synthetic"}
-            write_job(root / "study_acquisition" / "jobs", config, curve, seed)
+            write_job(root / "study_acquisition" / "jobs", config, curve, seed, copied=acquisition == "bald_mc")
     for (planner, acquisition), curves in DUBAI.items():
         config = {"planner": planner, "acquisition": acquisition, "dataset": "dubai"}
         write_job(root / "study_planners_dubai" / "jobs", config, curves[0], 0)
@@ -247,7 +249,8 @@ def test_the_page(root, data):
     text = (root.parent / "findings.md").read_text()
     assert "| [study_planners](studies/study_planners/report.md) | 25 | 2.1 h; 5.0 min (25 timed) |" in text
     assert "| [study_planners_dubai](studies/study_planners_dubai/report.md) | 3 |" in text
-    assert "52 jobs in all." in text
+    assert "| [study_acquisition](studies/study_acquisition/report.md) | 12 (3) |" in text, "3 copies of the 12"
+    assert "52 records in all: 49 jobs run, 3 copies of a job of another study." in text
     assert "## World: synthetic" in text and "## World: dubai" in text
     assert (
         "### C1 (synthetic): Active (map-based) planners need fewer labelled images than coverage — supported" in text

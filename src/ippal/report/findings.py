@@ -450,7 +450,7 @@ def markdown(data: Mapping[str, Any]) -> str:
         "",
     ]
     if data["studies"]:
-        lines += ["Records used:", "", "| study | jobs | job time (all; median per job) |", "|---|---|---|"]
+        lines += ["Records used:", "", "| study | jobs (copied) | job time (all; median per job) |", "|---|---|---|"]
         for s in data["studies"]:
             sec = s["seconds"]
             time = (
@@ -458,9 +458,13 @@ def markdown(data: Mapping[str, Any]) -> str:
                 if sec["jobs_total"] is not None
                 else "not recorded"
             )
-            lines.append(f"| [{s['study']}](studies/{s['study']}/report.md) | {s['jobs']} | {time} |")
+            copied = sec.get("jobs_reused") or 0
+            jobs = f"{s['jobs']} ({copied})" if copied else str(s["jobs"])
+            lines.append(f"| [{s['study']}](studies/{s['study']}/report.md) | {jobs} | {time} |")
         total = sum(s["jobs"] for s in data["studies"])
-        lines += ["", f"{total} jobs in all."]
+        copies = sum(s["seconds"].get("jobs_reused") or 0 for s in data["studies"])
+        ran = f": {total - copies} jobs run, {copies} copies of a job of another study" if copies else ""
+        lines += ["", f"{total} records in all{ran}. A copy's time is its source's (counted in both studies)."]
     else:
         lines.append("Records used: none yet (no `docs/studies/<study>/jobs/*.json`): every claim is not measured.")
     lines += [
