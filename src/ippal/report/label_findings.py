@@ -128,8 +128,8 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         ]
     lines += [
         f"T1: sparse + pseudo labels reach >= {MIOU_SHARE:.0%} of the dense-label final mIoU of the same planner "
-        f"with <= {PIXEL_SHARE:.0%} of its human pixels (met: the 95 % interval of the per-seed mIoU ratio at or "
-        "above it and every seed within the pixel share).",
+        f"with <= {PIXEL_SHARE:.0%} of its human pixels (a comparison meets it when the 95 % interval of the "
+        "per-seed mIoU ratio lies at or above it and every seed stayed within the pixel share).",
         "",
         "| comparison | final mIoU ratio [95 % CI] | human pixels (largest share) | target |",
         "|---|---|---|---|",
