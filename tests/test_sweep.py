@@ -185,7 +185,8 @@ def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(projec
     restored folders gives the same records back (as a copy for another study)."""
     from omegaconf import OmegaConf
 
-    from ippal.pipeline.jobs import finished_job, results_digest
+    from ippal.config.results import results_digest
+    from ippal.pipeline.jobs import finished_job
     from ippal.pipeline.restore import find_recorded
     from ippal.report.records import collect
 

@@ -126,7 +126,7 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
 def test_the_labelling_studys_dense_jobs_are_its_own():
     """Its jobs plot against labelled pixels (which needs recorded label costs), so a labelling sweep beside the
     planner study does not copy that study's dense jobs, whose first part ran before label costs were recorded."""
-    from ippal.pipeline.jobs import results_config
+    from ippal.config.results import results_config
     from ippal.sweep import experiment_params
 
     def job(*overrides: str) -> dict:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from ippal.pipeline.jobs import ADDED_AT_EARLIER_BEHAVIOUR, finished_job, results_digest
+from ippal.config.results import ADDED_AT_EARLIER_BEHAVIOUR, results_digest
+from ippal.pipeline.jobs import finished_job
 from ippal.pipeline.restore import find_recorded, record_overrides, restore_job
 from ippal.report.records import record_of
 from tests.conftest import compose_params

@@ -21,10 +21,10 @@ import shutil
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.config.results import results_config, results_digest, set_aside_earlier_behaviour
 from ippal.core.jsonio import read_json, write_json
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import Step, run_steps, step_progress, steps
@@ -39,44 +39,9 @@ SHARED_STAGES = {
 }
 
 
-ADDED_AT_EARLIER_BEHAVIOUR: dict[str, Any] = {
-    "annotator": {"_target_": "ippal.labelling.annotators.DenseAnnotator", "name": "dense"},
-    "labelling.tool": "png",
-    "labelling.pseudo_labels": {
-        "enabled": False,
-        "min_probability": 0.9,
-        "max_score_quantile": 0.2,
-        "fraction": 0.05,
-        "class_balanced": True,
-    },
-    "evaluation.cost_axis": "images",
-    "train.pseudo_label_weight": 1.0,
-    "pretrain.train.pseudo_label_weight": 1.0,
-}
-"""Config keys added (issue 13) after study jobs had finished, with the value under which the code computes
-what it computed before they existed: dense labels, no pseudo labels, PNG labelling, the images axis. Shown
-bit for bit: the default run re-made with them gives the earlier test metrics at every iteration
-(docs/benchmarks.md). A job config that lacks such a key is taken to hold this value, so a study resumed
-with newer code does not run its finished jobs again, and shared stages keep their folders; a key at any
-other value is a different job. Extend this only with the same evidence."""
-
-
-def _set_aside_earlier_behaviour(data: dict[str, Any]) -> dict[str, Any]:
-    """``data`` (a plain config) without the :data:`ADDED_AT_EARLIER_BEHAVIOUR` keys that hold that value."""
-    out = json.loads(json.dumps(data))
-    for dotted, value in ADDED_AT_EARLIER_BEHAVIOUR.items():
-        *parents, leaf = dotted.split(".")
-        node = out
-        for name in parents:
-            node = node.get(name) if isinstance(node, dict) else None
-        if isinstance(node, dict) and leaf in node and node[leaf] == value:
-            del node[leaf]
-    return out
-
-
 def shared_key(params: DictConfig, stage: str) -> str:
     parts = {k: OmegaConf.to_container(OmegaConf.select(params, k), resolve=True) for k in SHARED_STAGES[stage]}
-    parts = _set_aside_earlier_behaviour(parts)
+    parts = set_aside_earlier_behaviour(parts)
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -152,31 +117,13 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
     Finished: :data:`JOB_RECORD` and ``metrics/summary.json`` exist and the folder's ``params.yaml``
     equals ``params`` in every section but ``tracking`` (where a job logs does not change its results:
     a study resumed against a moved MLflow server does not run its finished jobs again), keys of
-    :data:`ADDED_AT_EARLIER_BEHAVIOUR` at that value counting as absent. A job killed or failed midway
-    has no record; it runs again from the first step it had not finished (:func:`steps_done_before`).
+    :data:`ippal.config.results.ADDED_AT_EARLIER_BEHAVIOUR` at that value counting as absent. A job killed or
+    failed midway has no record; it runs again from the first step it had not finished
+    (:func:`steps_done_before`).
     """
     if not job_complete(job_root):
         return False
     return results_config(OmegaConf.load(job_root / "params.yaml")) == results_config(params)
-
-
-def results_config(config: DictConfig) -> dict:
-    """What a job's results depend on: ``config`` resolved, without ``tracking`` and with the keys of
-    :data:`ADDED_AT_EARLIER_BEHAVIOUR` at that value left out. Two jobs with equal results configs
-    compute the same results (:func:`finished_job`, :mod:`ippal.pipeline.reuse`)."""
-    data = OmegaConf.to_container(config, resolve=True)
-    assert isinstance(data, dict)
-    data.pop("tracking", None)
-    return _set_aside_earlier_behaviour(data)
-
-
-def results_digest(params: DictConfig) -> str:
-    """16 hex digits of SHA-256 over :func:`results_config` of ``params`` (sorted JSON): equal for two job
-    configs exactly when :func:`finished_job` counts them the same. ``job.json`` and the job's record keep
-    it, so that a committed record stands for its job when the job's folder is gone
-    (:mod:`ippal.pipeline.restore`)."""
-    text = json.dumps(results_config(params), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def prune_maps(job_root: Path) -> int:

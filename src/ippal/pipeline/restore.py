@@ -5,7 +5,7 @@ A study's durable output is its committed records (``docs/studies/<study>/jobs/*
 that ran them and can be lost (a new machine, a wiped disk). So that a finished job is still never run
 again, a sweep job that is finished neither in its own folder nor elsewhere under the sweeps root
 (:mod:`ippal.pipeline.reuse`) looks under ``sweep.records`` for a committed record with the same
-**results digest** (:func:`ippal.pipeline.jobs.results_digest`, a hash of everything its results depend
+**results digest** (:func:`ippal.config.results.results_digest`, a hash of everything its results depend
 on). If it finds one, it writes a *results-only* job folder from it: ``params.yaml`` (the job's config),
 ``metrics/evaluation.json`` and ``metrics/summary.json`` (the record's rows and summary) and, last,
 ``job.json`` naming the record (``restored_from``) and, for a record of another study, the job it was
@@ -30,9 +30,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.config.results import results_digest
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
-from ippal.pipeline.jobs import results_digest
 from ippal.report.records import DIGEST_KEY, JOB_RECORD
 
 logger = logging.getLogger(__name__)

@@ -66,7 +66,8 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path) -> Path | None:
     """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
     ``job_root``, whose results config equals ``params``; None when there is none."""
-    from ippal.pipeline.jobs import job_complete, results_config
+    from ippal.config.results import results_config
+    from ippal.pipeline.jobs import job_complete
 
     here = job_root.resolve()
     target = results_config(params)
@@ -118,7 +119,7 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
         else:
             _link_or_copy(str(entry), str(job_root / entry.name))
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
-    from ippal.pipeline.jobs import results_digest
+    from ippal.config.results import results_digest
 
     record = read_json(source / JOB_RECORD)
     record["reused_from"] = f"{source.parent.name}/{source.name}"

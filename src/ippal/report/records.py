@@ -17,7 +17,7 @@ never from the sweep folders, which stay on the machine that ran them. A record 
 * ``reused_from`` (only where set): the ``<study>/<job>`` folder a job was copied from because it had the
   same config (:mod:`ippal.pipeline.reuse`); its seconds are those of that run;
 * ``results_digest`` (records collected before 2026-12-16 were given theirs by
-  ``python -m ippal.pipeline.restore``): :func:`ippal.pipeline.jobs.results_digest` of the job's config, by
+  ``python -m ippal.pipeline.restore``): :func:`ippal.config.results.results_digest` of the job's config, by
   which a sweep whose job folder is gone finds its finished results here (:mod:`ippal.pipeline.restore`);
 * ``threads`` (only where ``job.json`` recorded it): the job's torch intra-op threads. CPU results are
   bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``.
@@ -38,6 +38,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from ippal.config.results import results_digest
 from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json, write_json
 
@@ -47,7 +48,7 @@ JOB_RECORD = "job.json"
 """Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
 
 DIGEST_KEY = "results_digest"
-"""The job's results digest (:func:`ippal.pipeline.jobs.results_digest`) in ``job.json`` and in its record."""
+"""The job's results digest (:func:`ippal.config.results.results_digest`) in ``job.json`` and in its record."""
 
 IDENTITY: tuple[tuple[str, str, Any], ...] = (
     ("planner", "planner.name", None),
@@ -104,7 +105,7 @@ class JobRecord:
     """The torch threads the job ran with (``job.json``); None where not recorded (jobs finished before
     2026-12-15, all run by the basic launcher on the 2-core machine)."""
     results_digest: str | None = None
-    """:func:`ippal.pipeline.jobs.results_digest` of the job's config (:data:`DIGEST_KEY`): a sweep whose
+    """:func:`ippal.config.results.results_digest` of the job's config (:data:`DIGEST_KEY`): a sweep whose
     job has this digest takes the record for its finished results (:mod:`ippal.pipeline.restore`); None in
     records collected before digests were recorded and not stamped since."""
 
@@ -181,8 +182,6 @@ def record_of(job_root: Path) -> JobRecord:
     seconds = round(sum(float(v) for v in steps.values()), 1) if steps else None
     summary_path = job_root / "metrics" / "summary.json"
     summary = read_json(summary_path) if summary_path.is_file() else {}
-    from ippal.pipeline.jobs import results_digest  # it imports this module
-
     return JobRecord(
         job_root.name,
         config,
