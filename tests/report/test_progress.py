@@ -75,6 +75,24 @@ def test_states_and_the_time_left_per_group(tmp_path, caplog):
 JOBLIB = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
 
 
+def test_a_boolean_grid_finds_the_folders_hydra_wrote_with_capitals(tmp_path):
+    """Hydra parses ``labelling.pseudo_labels.enabled: false,true`` and writes ``...enabled=False`` into the job's
+    overrides.yaml: the folder is still the grid point's."""
+    study = tmp_path / "sweeps" / "study_b"
+    study.mkdir(parents=True)
+    multirun = {"hydra": {"sweeper": {"params": {"seed": "0", "labelling.pseudo_labels.enabled": "false,true"}}}}
+    (study / "multirun.yaml").write_text(yaml.safe_dump(multirun))
+    for n, flag in enumerate(("False", "True")):
+        folder = study / f"{n}-job"
+        (folder / ".hydra").mkdir(parents=True)
+        (folder / ".hydra" / "overrides.yaml").write_text(
+            yaml.safe_dump(["seed=0", f"labelling.pseudo_labels.enabled={flag}"])
+        )
+    (study / "0-job" / "job.json").write_text(json.dumps({"seconds": {"mission@0": 60.0}}))
+    progress = study_progress(study)
+    assert (progress.jobs, progress.finished, progress.unfinished, progress.to_run) == (2, 1, 1, 0)
+
+
 def test_jobs_at_once_follow_the_launcher():
     assert jobs_at_once({"hydra": {"launcher": {"_target_": "hydra._internal.core_plugins.basic_launcher"}}}) == 1
     assert jobs_at_once({}) == 1

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import logging
 import statistics
 import sys
@@ -87,7 +88,19 @@ def _yaml(path: Path) -> Any:
 
 
 def _folder_key(overrides: Sequence[str]) -> frozenset[str]:
-    return frozenset(str(o) for o in overrides)
+    """The overrides as a set of ``key=value`` with each value in one spelling (its YAML value as JSON): Hydra's
+    sweeper parses the grid's ``false,true`` and writes ``False`` / ``True`` into a job's overrides.yaml."""
+    return frozenset(_canonical(str(o)) for o in overrides)
+
+
+def _canonical(override: str) -> str:
+    key, sep, value = override.partition("=")
+    if not sep:
+        return override
+    try:
+        return f"{key}={json.dumps(yaml.safe_load(value), sort_keys=True, default=str)}"
+    except yaml.YAMLError:
+        return override
 
 
 @dataclass
