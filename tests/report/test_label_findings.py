@@ -7,7 +7,13 @@ import json
 import pytest
 
 from ippal.report.findings import findings, markdown
-from ippal.report.label_findings import fraction_target, label_targets, uncertainty_target
+from ippal.report.label_findings import (
+    fraction_target,
+    label_targets,
+    markdown_lines,
+    pseudo_label_effect,
+    uncertainty_target,
+)
 from ippal.report.records import IDENTITY, JobRecord
 
 
@@ -60,6 +66,27 @@ def test_uncertainty_target_is_the_paired_auc_over_labelled_pixels():
     assert result["auc_miou"]["ci95"][0] == pytest.approx(0.14 / 3 - 4.303 * 0.0057735 / 3**0.5, abs=1e-4)
     assert result["result"] == "above"
     assert uncertainty_target(records, "coverage", True)["result"] == "not measured"
+
+
+def test_the_controls_trace_a_result_to_the_human_pixels_or_the_pseudo_labels():
+    """Sparse labels alone against dense (T1's reference rows) and pseudo labels' own paired effect."""
+    records = []
+    for seed, (alone, pseudo) in enumerate(((0.58, 0.50), (0.60, 0.52), (0.59, 0.48))):
+        records.append(job("cmaes", "dense", False, seed, [0, 50_000, 100_000], [0.4, 0.5, 0.6]))
+        records.append(job("cmaes", "random", False, seed, [0, 300, 600], [0.4, 0.5, alone]))
+        records.append(job("cmaes", "random", True, seed, [0, 300, 600], [0.4, 0.5, pseudo]))
+    reference = fraction_target(records, "cmaes", "random", pseudo=False)
+    assert reference["label"] == "cmaes: random alone vs dense"
+    assert reference["miou_ratio"]["mean"] == pytest.approx(0.59 / 0.6) and reference["pixel_share_max"] == 0.006
+    effect = pseudo_label_effect(records, "cmaes", "random")
+    # AUC over [0, 600]: (0.45 + (0.5 + final) / 2) / 2 -> differences (pseudo - alone) / 4 = -0.02, -0.02, -0.0275
+    assert effect["auc_miou"]["mean"] == pytest.approx(-0.0675 / 3)
+    assert effect["final_miou"]["mean"] == pytest.approx(-0.09) and effect["result"] == "below"
+    targets = label_targets(records)
+    assert {r["label"] for r in targets["pseudo_labels"]} >= {"cmaes: random, with vs without pseudo labels"}
+    page = "\n".join(markdown_lines("synthetic", targets))
+    assert "| cmaes: random alone vs dense | 0.983 [" in page
+    assert f"| cmaes: random, with vs without pseudo labels | {-0.0675 / 3:+.3f} [" in page
 
 
 def test_the_findings_page_has_a_labelling_section_per_world(tmp_path):

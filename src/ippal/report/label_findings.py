@@ -18,6 +18,12 @@ seed, planner, world and every other identifying factor
   over the labelled-pixel range every job of the comparison measured (Δ AUC over pixels, primary) and of
   the final mIoU; the interval side as in the findings page (above / below / overlaps / too few).
   Both annotators label the same number of pixels per image, so equal cost holds image by image.
+
+Controls beside the targets (they decide nothing): T1's ratio for the sparse annotators *without* pseudo
+labels (``T1_reference``: what the sparse human labels alone reach), and what pseudo labels add to each
+sparse annotator (``pseudo_labels``: with minus without, the same annotator, planner and seed; Δ AUC over
+labelled pixels and Δ final mIoU), so that a T1 result can be traced to the human pixels or to the pseudo
+labels.
 """
 
 from __future__ import annotations
@@ -46,11 +52,12 @@ def _final_pixels(record: JobRecord) -> float:
     return x[-1] if x else math.nan
 
 
-def fraction_target(records: Sequence[JobRecord], planner: str, annotator: str) -> dict[str, Any]:
-    """T1 for one planner and annotator (see the module docstring)."""
+def fraction_target(records: Sequence[JobRecord], planner: str, annotator: str, pseudo: bool = True) -> dict[str, Any]:
+    """T1 for one planner and annotator (see the module docstring); ``pseudo`` false: the same measure for the
+    annotator's jobs without pseudo labels (the reference rows)."""
     comparison = Comparison(
-        f"{planner}: {annotator} + pseudo labels vs dense",
-        {"planner": planner, "annotator": annotator, "labelling.pseudo_labels": True},
+        f"{planner}: {annotator}{' + pseudo labels' if pseudo else ' alone'} vs dense",
+        {"planner": planner, "annotator": annotator, "labelling.pseudo_labels": pseudo},
         {"planner": planner, "annotator": "dense", "labelling.pseudo_labels": False},
     )
     pairs = pairs_of(records, comparison)
@@ -89,14 +96,29 @@ def uncertainty_target(records: Sequence[JobRecord], planner: str, pseudo: bool)
     return compare(records, comparison, cost="pixels")
 
 
+def pseudo_label_effect(records: Sequence[JobRecord], planner: str, annotator: str) -> dict[str, Any]:
+    """What pseudo labels add to one sparse annotator (see the module docstring): :func:`compare` over labelled
+    pixels, with minus without."""
+    where = {"planner": planner, "annotator": annotator}
+    comparison = Comparison(
+        f"{planner}: {annotator}, with vs without pseudo labels",
+        {**where, "labelling.pseudo_labels": True},
+        {**where, "labelling.pseudo_labels": False},
+    )
+    return compare(records, comparison, cost="pixels")
+
+
 def label_targets(records: Sequence[JobRecord]) -> dict[str, Any]:
-    """Both targets over one world's labelling-study records (just the job count when there are none)."""
+    """Both targets and their controls over one world's labelling-study records (just the job count when there
+    are none)."""
     if not records:
         return {"jobs": 0}
     return {
         "jobs": len(records),
         "T1": [fraction_target(records, p, a) for p in PLANNERS for a in SPARSE],
+        "T1_reference": [fraction_target(records, p, a, pseudo=False) for p in PLANNERS for a in SPARSE],
         "T2": [uncertainty_target(records, p, pseudo) for p in PLANNERS for pseudo in (False, True)],
+        "pseudo_labels": [pseudo_label_effect(records, p, a) for p in PLANNERS for a in SPARSE],
     }
 
 
@@ -134,9 +156,15 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         "| comparison | final mIoU ratio [95 % CI] | human pixels (largest share) | target |",
         "|---|---|---|---|",
     ]
-    for r in targets["T1"]:
-        share = "—" if r["pixel_share_max"] is None else f"{r['pixel_share_max']:.2%}"
-        lines.append(f"| {r['label']} | {_interval(r['miou_ratio'], signed=False)} | {share} | {r['result']} |")
+    lines += _ratio_rows(targets["T1"])
+    lines += [
+        "",
+        "For reference (not part of T1): the same ratio for the sparse human labels alone, without pseudo labels.",
+        "",
+        "| comparison | final mIoU ratio [95 % CI] | human pixels (largest share) | would meet T1's bar |",
+        "|---|---|---|---|",
+        *_ratio_rows(targets.get("T1_reference", [])),
+    ]
     lines += [
         "",
         "T2: at equal human pixel cost, uncertainty-chosen pixels beat random pixels (Δ = uncertainty − random; "
@@ -145,7 +173,29 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         "| comparison | Δ AUC mIoU over pixels [95 % CI] | Δ final mIoU [95 % CI] | range (pixels) | interval vs 0 |",
         "|---|---|---|---|---|",
     ]
-    for r in targets["T2"]:
+    lines += _difference_rows(targets["T2"])
+    lines += [
+        "",
+        "What pseudo labels add (a control, not a target): the same sparse annotator with minus without them.",
+        "",
+        "| comparison | Δ AUC mIoU over pixels [95 % CI] | Δ final mIoU [95 % CI] | range (pixels) | interval vs 0 |",
+        "|---|---|---|---|---|",
+        *_difference_rows(targets.get("pseudo_labels", [])),
+    ]
+    return [*lines, ""]
+
+
+def _ratio_rows(results: Sequence[Mapping[str, Any]]) -> list[str]:
+    rows = []
+    for r in results:
+        share = "—" if r["pixel_share_max"] is None else f"{r['pixel_share_max']:.2%}"
+        rows.append(f"| {r['label']} | {_interval(r['miou_ratio'], signed=False)} | {share} | {r['result']} |")
+    return rows
+
+
+def _difference_rows(results: Sequence[Mapping[str, Any]]) -> list[str]:
+    rows = []
+    for r in results:
         span = r["common_range"]
         cells = [
             r["label"],
@@ -154,5 +204,5 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
             f"{span[0]:.0f}–{span[1]:.0f}" if span else "—",
             r["result"],
         ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return [*lines, ""]
+        rows.append("| " + " | ".join(cells) + " |")
+    return rows
