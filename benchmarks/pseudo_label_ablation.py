@@ -1,0 +1,310 @@
+"""Why do pseudo labels lower the final mIoU? Re-train one job's final labelled set with its pseudo labels changed.
+
+The labelling study (issue 13, docs/findings.md) finds that pseudo labels from the terrain map lower the
+final test mIoU although 78-93 % of them are right. A whole-chain comparison (with vs without) also
+changes every mission after the first, so this holds the collected images and the human labels fixed:
+it re-trains the final labelled set of a finished job (``data/labelled/labelled_09`` of a study job
+folder, which ``retrain@9`` trained the job's final network on) from the job's pre-trained network, with
+the job's training config and retrain seed, and with its pseudo labels replaced by one of:
+
+``as_run``         unchanged: reproduces the job's final network (the job's own threads give the same
+                   bits); its test mIoU is checked against the job's ``metrics/evaluation.json``
+``none``           no pseudo labels (the sparse human labels alone, on the same images)
+``oracle``         the same pixels, each with its true class: removes the label noise, keeps the choice
+                   of pixels (confident, low-score cells; the class mix the map's confidence gives)
+``oracle_random``  as many true-labelled pixels per image, drawn uniformly among the pixels no human
+                   labelled: removes the choice of pixels too (an upper bound for that many free labels)
+``oracle_all``     every pixel no human labelled, with its true class: the images labelled densely (but
+                   weighed as pseudo labels, and the class weights still come from the human labels)
+
+and optional ``key=value`` overrides of the job's params (``train.pseudo_label_weight=0.125``: each
+pseudo pixel weighs an eighth of a human one, so that the ~8x as many pseudo pixels weigh as much in all).
+Each re-trained network is evaluated on the test set with the job's evaluator (``evaluation.inference``).
+One JSON per (variant, job) in ``docs/benchmarks/pseudo_label_ablation/<variant>/``; a finished one is
+never run again.
+
+Without ``--variant`` the script prints, from the committed files only, per (planner, annotator): each
+variant's mean final test mIoU with its 95 % t-interval over seeds, and the paired differences (same
+job) against ``as_run`` and against ``none``; then the class mix of the pseudo labels against the truth
+under them and against the images' truth.
+
+Usage:
+    python benchmarks/pseudo_label_ablation.py --variant oracle --labels oracle JOB_DIR...
+    python benchmarks/pseudo_label_ablation.py --variant weight_0125 --set train.pseudo_label_weight=0.125 JOB_DIR...
+    python benchmarks/pseudo_label_ablation.py           # the tables
+(JOB_DIR: a finished job folder of a sweep with pseudo labels, e.g. sweeps/study_labelling/3-cmaes-...)
+Results: docs/labelling.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "pseudo_label_ablation"
+LABELS = ("as_run", "none", "oracle", "oracle_random", "oracle_all")
+FINAL = 9  # retrain@9 trains the final network on labelled_09
+CONTRASTS = (
+    ("label noise", "as_run", "oracle"),
+    ("choice of pixels", "oracle", "oracle_random"),
+    ("that many true labels", "oracle_random", "none"),
+    ("the images densely labelled", "oracle_all", "none"),
+    ("pseudo weight 1/8", "weight_0125", "as_run"),
+)
+"""(what the difference measures, treatment, reference): paired over the same jobs."""
+
+logger = logging.getLogger("pseudo_label_ablation")
+
+
+def replaced_pseudo_labels(
+    pseudo: np.ndarray, human: np.ndarray, truth: np.ndarray, how: str, ignore: int, rng: np.random.Generator
+) -> np.ndarray | None:
+    """The pseudo labels (N, H, W) uint8 of variant ``how`` (None: no pseudo labels).
+
+    ``pseudo``, ``human`` and ``truth`` (N, H, W) uint8, ``ignore`` where a pixel has no label.
+    ``oracle`` keeps the pseudo-labelled pixels and gives each its true class; ``oracle_random`` gives
+    each image as many true-labelled pixels as it had pseudo labels, drawn uniformly (without
+    replacement) among its pixels with no human label and a true class (fewer if it has fewer);
+    ``oracle_all`` gives every such pixel its true class.
+    """
+    if how == "as_run":
+        return pseudo
+    if how == "none":
+        return None
+    chosen = pseudo != ignore
+    if how == "oracle_all":
+        return np.where(human == ignore, truth, np.uint8(ignore)).astype(np.uint8)
+    if how == "oracle":
+        return np.where(chosen, truth, np.uint8(ignore)).astype(np.uint8)
+    if how != "oracle_random":
+        raise ValueError(f"--labels {how!r}: expected one of {', '.join(LABELS)}")
+    out = np.full_like(pseudo, ignore)
+    for i in range(len(pseudo)):
+        free = np.flatnonzero((human[i] == ignore) & (truth[i] != ignore))
+        picked = rng.choice(free, size=min(int(chosen[i].sum()), free.size), replace=False)
+        out[i].flat[picked] = truth[i].flat[picked]
+    return out
+
+
+def class_shares(labels: np.ndarray, ignore: int, num_classes: int) -> list[float]:
+    """Share (K,) of each class among the labelled pixels of ``labels``."""
+    counts = np.bincount(labels[labels != ignore].ravel(), minlength=num_classes)[:num_classes]
+    return (counts / max(int(counts.sum()), 1)).round(4).tolist()
+
+
+def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
+    """Re-train and evaluate ``job``'s final labelled set under ``variant`` unless its JSON exists."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    from ippal.config.params import section, typed_section
+    from ippal.core.atomic import atomic_write_text
+    from ippal.core.imageset import ImageSet
+    from ippal.core.seeding import derive_seed
+    from ippal.labelling.oracle import world_labels
+    from ippal.learning.models import load_checkpoint
+    from ippal.learning.training import fit
+    from ippal.pipeline.common import (
+        dropout_rate,
+        evaluate_checkpoint,
+        inference_config,
+        network_spec,
+        set_threads,
+        train_config,
+    )
+    from ippal.pipeline.evaluation_config import EvaluationConfig
+    from ippal.pipeline.layout import Layout
+    from ippal.uav.camera import Camera, CameraConfig
+    from ippal.world.world import World
+
+    set_threads()
+    params = OmegaConf.load(job / "params.yaml")
+    seed = int(section(params, "seed"))
+    planner, annotator = str(params.planner.name), str(params.annotator.name)
+    target = RESULTS / variant / f"{planner}-{annotator}-s{seed}.json"
+    if target.exists():
+        logger.info("%s: done", target.relative_to(RESULTS))
+        return
+    for item in overrides:
+        key, _, value = item.partition("=")
+        OmegaConf.update(params, key, yaml.safe_load(value), force_add=True)
+    layout = Layout(job)
+    labelled = ImageSet.load(layout.labelled(FINAL), require_labels=True)
+    if labelled.pseudo_labels is None:
+        sys.exit(f"{layout.labelled(FINAL)}: has no pseudo labels (expected a job with labelling.pseudo_labels)")
+    val = ImageSet.load(layout.set("val"), require_labels=True)
+    test = ImageSet.load(layout.set("test"), require_labels=True)
+    ignore = int(labelled.meta["classes"].get("ignore_index", 255))
+    classes = labelled.meta["classes"]["names"]
+    camera = Camera(CameraConfig(**OmegaConf.to_container(params.uav.camera)))
+    truth = world_labels(labelled, World.load(job / "data" / "world"), camera)
+    rng = np.random.default_rng(derive_seed(seed, "pseudo_label_ablation", how))
+    pseudo = replaced_pseudo_labels(labelled.pseudo_labels, labelled.labels, truth, how, ignore, rng)
+    train_set = ImageSet(labelled.images, labelled.labels, labelled.records, labelled.meta, pseudo)
+    checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
+    result = fit(
+        checkpoint,
+        train_set,
+        val,
+        train_config(params, "train"),
+        ignore,
+        derive_seed(seed, "retrain", FINAL),
+        dropout_rate(params),
+        label=f"{variant} {job.name}",
+    )
+    evaluation = typed_section(params, "evaluation", EvaluationConfig, required=False)
+    inference = evaluation.inference or inference_config(params)  # as the evaluate stage chooses it
+    metrics = evaluate_checkpoint(
+        checkpoint, test, inference, ignore, evaluation.ece_bins, seed=derive_seed(seed, "evaluate", FINAL + 1)
+    )
+    job_final = json.loads((job / "metrics" / "evaluation.json").read_text())["iterations"][-1]
+    pseudo_mask = pseudo != ignore if pseudo is not None else np.zeros(truth.shape, bool)
+    record = {
+        "variant": variant,
+        "labels": how,
+        "overrides": overrides,
+        "job": job.name,
+        "planner": planner,
+        "annotator": annotator,
+        "seed": seed,
+        "threads": int(__import__("torch").get_num_threads()),
+        "labelled_images": len(labelled),
+        "human_pixels": int((labelled.labels != ignore).sum()),
+        "pseudo_pixels": int(pseudo_mask.sum()),
+        "pseudo_accuracy": float((pseudo[pseudo_mask] == truth[pseudo_mask]).mean()) if pseudo_mask.any() else None,
+        "classes": list(classes),
+        "shares": {
+            "pseudo": class_shares(pseudo, ignore, len(classes)) if pseudo is not None else None,
+            "truth_under_pseudo": class_shares(np.where(pseudo_mask, truth, ignore), ignore, len(classes)),
+            "human": class_shares(labelled.labels, ignore, len(classes)),
+            "truth": class_shares(truth, ignore, len(classes)),
+        },
+        "steps": result.steps,
+        "seconds": round(result.seconds, 1),
+        "miou": metrics["miou"],
+        "per_class_iou": metrics["per_class_iou"],
+        "job_final_miou": job_final["miou"],
+    }
+    target.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(target, json.dumps(record, indent=2, sort_keys=True) + "\n")
+    logger.info(
+        "%s %s: %d pseudo pixels, %d steps, %.0f s, test mIoU %.4f (the job's final: %.4f)",
+        variant,
+        job.name,
+        record["pseudo_pixels"],
+        result.steps,
+        result.seconds,
+        metrics["miou"],
+        job_final["miou"],
+    )
+
+
+def interval(values: list[float]) -> str:
+    """``mean [low, high]``, the 95 % t-interval (ddof = 1); the mean alone for one value."""
+    from scipy import stats
+
+    mean = statistics.fmean(values)
+    if len(values) < 2:
+        return f"{mean:+.3f} (n = 1)"
+    half = float(stats.t.ppf(0.975, len(values) - 1) * statistics.stdev(values) / math.sqrt(len(values)))
+    return f"{mean:+.3f} [{mean - half:+.3f}, {mean + half:+.3f}]"
+
+
+def load() -> dict[str, dict[tuple[str, str, int], dict]]:
+    """{variant: {(planner, annotator, seed): record}} from the committed files."""
+    out: dict[str, dict[tuple[str, str, int], dict]] = {}
+    for f in sorted(RESULTS.glob("*/*.json")) if RESULTS.exists() else []:
+        r = json.loads(f.read_text())
+        out.setdefault(r["variant"], {})[(r["planner"], r["annotator"], r["seed"])] = r
+    return out
+
+
+def report() -> None:
+    data = load()
+    if "as_run" not in data:
+        sys.exit(f"no as_run results in {RESULTS}; run with --variant as_run --labels as_run first")
+    reference = data["as_run"]
+    off = [abs(r["miou"] - r["job_final_miou"]) for r in reference.values()]
+    print(
+        f"Re-training each job's final labelled set (as_run reproduces the job's final test mIoU to within "
+        f"{max(off):.1e}, {len(off)} jobs)\n"
+    )
+    print("| planner | annotator | variant | pseudo pixels | pseudo correct | final mIoU | Δ vs as_run | Δ vs none |")
+    print("|---|---|---|---|---|---|---|---|")
+    groups = sorted({(p, a) for p, a, _ in reference})
+    for planner, annotator in [*groups, ("all", "all")]:  # every job together last (paired per job)
+
+        def members(key: tuple[str, str, int], planner: str = planner, annotator: str = annotator) -> bool:
+            return planner == "all" or key[:2] == (planner, annotator)
+
+        for variant, records in data.items():
+            runs = {key: r for key, r in records.items() if members(key)}
+            if not runs:
+                continue
+            deltas = {}
+            for other in ("as_run", "none"):
+                paired = [r["miou"] - data[other][key]["miou"] for key, r in runs.items() if key in data.get(other, {})]
+                deltas[other] = interval(paired) if paired and variant != other else "-"
+            correct = [r["pseudo_accuracy"] for r in runs.values() if r["pseudo_accuracy"] is not None]
+            pixels = statistics.fmean(r["pseudo_pixels"] for r in runs.values())
+            accuracy = f"{statistics.fmean(correct):.3f}" if correct else "-"
+            miou = statistics.fmean(r["miou"] for r in runs.values())
+            print(
+                f"| {planner} | {annotator} | {variant} | {pixels:.0f} | {accuracy} | {miou:.3f} (n = {len(runs)}) "
+                f"| {deltas['as_run']} | {deltas['none']} |"
+            )
+    print("\nContrasts, paired per job: treatment - reference final test mIoU, mean [95 % t-interval]\n")
+    print("| effect of | treatment - reference | " + " | ".join(f"{p} {a}" for p, a in groups) + " | all |")
+    print("|---|---|" + "---|" * (len(groups) + 1))
+    for name, treatment, other in CONTRASTS:
+        if treatment not in data or other not in data:
+            continue
+        cells = []
+        for group in [*groups, None]:
+            paired = [
+                r["miou"] - data[other][key]["miou"]
+                for key, r in data[treatment].items()
+                if key in data[other] and (group is None or key[:2] == group)
+            ]
+            cells.append(f"{interval(paired)} (n = {len(paired)})" if paired else "-")
+        print(f"| {name} | {treatment} - {other} | " + " | ".join(cells) + " |")
+    print("\nClass mix of the pseudo labels (as_run), mean over jobs: share of each class\n")
+    classes = next(iter(reference.values()))["classes"]
+    print("| planner | annotator | pixels | " + " | ".join(classes) + " |")
+    print("|---|---|---|" + "---|" * len(classes))
+    for planner, annotator in groups:
+        runs = [r for (p, a, _), r in reference.items() if (p, a) == (planner, annotator)]
+        for kind, name in (
+            ("pseudo", "pseudo labels"),
+            ("truth_under_pseudo", "truth under them"),
+            ("human", "human labels"),
+            ("truth", "truth of the images"),
+        ):
+            shares = np.mean([r["shares"][kind] for r in runs], axis=0)
+            print(f"| {planner} | {annotator} | {name} | " + " | ".join(f"{s:.3f}" for s in shares) + " |")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--variant", help="measure this variant (name of its results folder)")
+    parser.add_argument("--labels", choices=LABELS, default="as_run", help="what replaces the pseudo labels")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override of the params")
+    parser.add_argument("jobs", nargs="*", type=Path, help="finished job folders with pseudo labels")
+    args = parser.parse_args(argv)
+    if args.variant:
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
+        for job in args.jobs:
+            measure(job.resolve(), args.variant, args.labels, args.set)
+    else:
+        report()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""The pseudo-label ablation's replacements (benchmarks/pseudo_label_ablation.py): what each variant trains on."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from tests.conftest import PROJECT_ROOT
+
+_spec = importlib.util.spec_from_file_location(
+    "pseudo_label_ablation", PROJECT_ROOT / "benchmarks" / "pseudo_label_ablation.py"
+)
+ablation = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(ablation)
+
+IGNORE = 255
+
+
+def _toy() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Two 4x4 images: truth, one human pixel each, and three pseudo labels in image 0 (one wrong), two in 1."""
+    truth = np.array([np.arange(16).reshape(4, 4) % 3, np.full((4, 4), 2)], np.uint8)
+    truth[1, 3, 3] = IGNORE  # a pixel with no true class
+    human = np.full_like(truth, IGNORE)
+    human[0, 0, 0], human[1, 0, 0] = truth[0, 0, 0], truth[1, 0, 0]
+    pseudo = np.full_like(truth, IGNORE)
+    pseudo[0, 1, 1], pseudo[0, 2, 2], pseudo[0, 3, 3] = truth[0, 1, 1], truth[0, 2, 2], (truth[0, 3, 3] + 1) % 3
+    pseudo[1, 0, 1], pseudo[1, 1, 0] = 2, 0
+    return pseudo, human, truth
+
+
+def test_as_run_and_none() -> None:
+    pseudo, human, truth = _toy()
+    rng = np.random.default_rng(0)
+    assert ablation.replaced_pseudo_labels(pseudo, human, truth, "as_run", IGNORE, rng) is pseudo
+    assert ablation.replaced_pseudo_labels(pseudo, human, truth, "none", IGNORE, rng) is None
+
+
+def test_oracle_keeps_the_pixels_and_corrects_their_class() -> None:
+    pseudo, human, truth = _toy()
+    out = ablation.replaced_pseudo_labels(pseudo, human, truth, "oracle", IGNORE, np.random.default_rng(0))
+    np.testing.assert_array_equal(out != IGNORE, pseudo != IGNORE)
+    chosen = pseudo != IGNORE
+    np.testing.assert_array_equal(out[chosen], truth[chosen])
+    assert (pseudo[chosen] != truth[chosen]).sum() == 2  # the toy had two wrong ones, now right
+
+
+def test_oracle_random_draws_as_many_true_pixels_per_image_away_from_human_labels() -> None:
+    pseudo, human, truth = _toy()
+    out = ablation.replaced_pseudo_labels(pseudo, human, truth, "oracle_random", IGNORE, np.random.default_rng(3))
+    labelled = out != IGNORE
+    assert labelled.reshape(2, -1).sum(axis=1).tolist() == [3, 2]
+    np.testing.assert_array_equal(out[labelled], truth[labelled])
+    assert not (labelled & (human != IGNORE)).any()
+    assert not labelled[1, 3, 3]  # never a pixel without a true class
+    again = ablation.replaced_pseudo_labels(pseudo, human, truth, "oracle_random", IGNORE, np.random.default_rng(3))
+    np.testing.assert_array_equal(out, again)
+
+
+def test_oracle_random_takes_what_there_is_when_an_image_has_too_few_free_pixels() -> None:
+    pseudo, human, truth = _toy()
+    pseudo[1] = 0  # every pixel of image 1 pseudo-labelled: 16 wanted, 14 free with a true class
+    out = ablation.replaced_pseudo_labels(pseudo, human, truth, "oracle_random", IGNORE, np.random.default_rng(0))
+    assert int((out[1] != IGNORE).sum()) == 14
+
+
+def test_oracle_all_labels_every_pixel_without_a_human_label() -> None:
+    pseudo, human, truth = _toy()
+    out = ablation.replaced_pseudo_labels(pseudo, human, truth, "oracle_all", IGNORE, np.random.default_rng(0))
+    np.testing.assert_array_equal(out, np.where(human == IGNORE, truth, IGNORE))
+    assert int((out != IGNORE).sum()) == 2 * 16 - 2 - 1  # all but the two human pixels and the one without truth
+
+
+def test_unknown_variant_is_named() -> None:
+    pseudo, human, truth = _toy()
+    with pytest.raises(ValueError, match="'flip'"):
+        ablation.replaced_pseudo_labels(pseudo, human, truth, "flip", IGNORE, np.random.default_rng(0))
+
+
+def test_class_shares() -> None:
+    labels = np.array([[0, 0, 1, IGNORE]], np.uint8)
+    assert ablation.class_shares(labels, IGNORE, 3) == [
+        pytest.approx(2 / 3, abs=1e-4),
+        pytest.approx(1 / 3, abs=1e-4),
+        0.0,
+    ]
