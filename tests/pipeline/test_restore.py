@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from omegaconf import OmegaConf
 
 from ippal.config.results import ADDED_AT_EARLIER_BEHAVIOUR, results_digest
+from ippal.core.errors import DataError
 from ippal.pipeline.jobs import finished_job
 from ippal.pipeline.restore import find_recorded, record_overrides, restore_job
 from ippal.report.records import record_of
@@ -82,6 +84,19 @@ def test_a_copy_restored_names_the_job_that_ran_and_its_own_study_none(tmp_path)
     again = tmp_path / "sweeps" / "acquisition" / "3-coverage-bald_mc-synthetic-s3"
     restore_job(own, again, params)
     assert "reused_from" not in json.loads((again / "job.json").read_text()), "its own study's job"
+
+
+def test_a_record_without_evaluation_rows_is_named_and_nothing_is_removed(tmp_path):
+    params = compose_params(["experiment=tiny", "seed=3", "tracking.enabled=false"])
+    broken = _record(tmp_path / "studies" / "planners" / "jobs" / "hand-edited.json", params)
+    data = json.loads(broken.read_text())
+    del data["iterations"]
+    broken.write_text(json.dumps(data))
+    target = tmp_path / "sweeps" / "planners" / "3-coverage-bald_mc-synthetic-s3"
+    (target / "data").mkdir(parents=True)
+    with pytest.raises(DataError, match=r"hand-edited\.json.*'iterations'"):
+        restore_job(broken, target, params)
+    assert (target / "data").is_dir(), "an unreadable record must not clear the job folder"
 
 
 def test_a_records_factors_become_the_overrides_that_select_its_job():

@@ -33,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 from ippal.config.results import results_digest
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
-from ippal.report.records import DIGEST_KEY, JOB_RECORD
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, load_record
 
 logger = logging.getLogger(__name__)
 
@@ -57,10 +57,15 @@ def restore_job(record_path: Path, job_root: Path, params: DictConfig) -> None:
     """Make ``job_root`` a results-only finished job from the record in ``record_path`` (module docstring).
 
     Whatever an earlier, unfinished attempt left in ``job_root`` (but Hydra's files) is removed first;
-    ``job.json`` is written last, so an interrupted restore is restored again."""
+    ``job.json`` is written last, so an interrupted restore is restored again.
+
+    Raises:
+        DataError: the record is malformed (no evaluation rows, ...): checked before anything is removed.
+    """
     from ippal.pipeline.layout import Layout
     from ippal.pipeline.reuse import clear_job_folder, log_copy
 
+    load_record(record_path)  # a malformed record stops here, naming the file, with job_root untouched
     data = read_json(record_path)
     clear_job_folder(job_root)
     config = data.get("config") or {}
