@@ -181,6 +181,11 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         "| comparison | Δ AUC mIoU over pixels [95 % CI] | Δ final mIoU [95 % CI] | range (pixels) | interval vs 0 |",
         "|---|---|---|---|---|",
         *_difference_rows(targets.get("pseudo_labels", [])),
+        "",
+        "Why pseudo labels do what they do is measured apart, on the synthetic world's jobs, by re-training each "
+        "job's final labelled set with its pseudo labels changed (true classes at the same pixels, random pixels, "
+        "dense labels, a lower weight): [labelling.md](labelling.md#why-pseudo-labels-lower-the-miou-a-re-training-"
+        "ablation).",
     ]
     return [*lines, ""]
 
