@@ -17,22 +17,32 @@ the job's training config and retrain seed, and with its pseudo labels replaced 
 ``oracle_all``     every pixel no human labelled, with its true class: the images labelled densely (but
                    weighed as pseudo labels, and the class weights still come from the human labels)
 
-and optional ``key=value`` overrides of the job's params (``train.pseudo_label_weight=0.125``: each
+With ``--human random`` the human labels move too: each image's human pixels go to as many pixels drawn
+uniformly among the image's pixels, each with its true class (the random annotator's choice at the same
+images and cost). Run on the jobs *without* pseudo labels (``--labels as_run``), it asks whether the
+uncertainty annotator's pixels or the images its missions collected make it lose to random pixels (T2);
+on the random annotator's jobs it is a null control (another random draw, no effect expected).
+
+And optional ``--set key=value`` overrides of the job's params (``train.pseudo_label_weight=0.125``: each
 pseudo pixel weighs an eighth of a human one, so that the ~8x as many pseudo pixels weigh as much in all).
 Each re-trained network is evaluated on the test set with the job's evaluator (``evaluation.inference``).
-One JSON per (variant, job) in ``docs/benchmarks/pseudo_label_ablation/<variant>/``; a finished one is
-never run again.
+One JSON per (variant, job) (``<planner>-<annotator>[-alone]-s<seed>.json``; ``-alone``: a job without pseudo
+labels) in ``docs/benchmarks/pseudo_label_ablation/<variant>/``; a finished one is never run again.
 
-Without ``--variant`` the script prints, from the committed files only, per (planner, annotator): each
-variant's mean final test mIoU with its 95 % t-interval over seeds, and the paired differences (same
-job) against ``as_run`` and against ``none``; then the class mix of the pseudo labels against the truth
-under them and against the images' truth.
+Without ``--variant`` the script prints, from the committed files only: per (planner, annotator) of the
+jobs with pseudo labels, each variant's mean final test mIoU over seeds and its paired differences (same
+job) against ``as_run`` and against ``none`` with 95 % t-intervals, and the same over every job together
+(``all``: n = jobs; jobs of one seed share its pre-trained network, so they are not independent draws);
+the contrasts that split the effect (:data:`CONTRASTS`: label noise, the choice of pixels, the number of
+labels, the weight); the class mix of the pseudo labels against the truth under them and against the
+images' truth; then, for the jobs without pseudo labels, ``human_random`` against ``as_run``.
 
 Usage:
     python benchmarks/pseudo_label_ablation.py --variant oracle --labels oracle JOB_DIR...
+    python benchmarks/pseudo_label_ablation.py --variant human_random --human random JOB_DIR...
     python benchmarks/pseudo_label_ablation.py --variant weight_0125 --set train.pseudo_label_weight=0.125 JOB_DIR...
     python benchmarks/pseudo_label_ablation.py           # the tables
-(JOB_DIR: a finished job folder of a sweep with pseudo labels, e.g. sweeps/study_labelling/3-cmaes-...)
+(JOB_DIR: a finished job folder of the labelling study, e.g. sweeps/study_labelling/3-cmaes-...)
 Results: docs/labelling.md.
 """
 
@@ -50,6 +60,7 @@ import numpy as np
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "pseudo_label_ablation"
 LABELS = ("as_run", "none", "oracle", "oracle_random", "oracle_all")
+HUMAN = ("as_run", "random")
 FINAL = 9  # retrain@9 trains the final network on labelled_09
 CONTRASTS = (
     ("label noise", "as_run", "oracle"),
@@ -64,7 +75,7 @@ logger = logging.getLogger("pseudo_label_ablation")
 
 
 def replaced_pseudo_labels(
-    pseudo: np.ndarray, human: np.ndarray, truth: np.ndarray, how: str, ignore: int, rng: np.random.Generator
+    pseudo: np.ndarray | None, human: np.ndarray, truth: np.ndarray, how: str, ignore: int, rng: np.random.Generator
 ) -> np.ndarray | None:
     """The pseudo labels (N, H, W) uint8 of variant ``how`` (None: no pseudo labels).
 
@@ -78,6 +89,8 @@ def replaced_pseudo_labels(
         return pseudo
     if how == "none":
         return None
+    if pseudo is None:
+        raise ValueError(f"--labels {how}: the labelled set has no pseudo labels to replace")
     chosen = pseudo != ignore
     if how == "oracle_all":
         return np.where(human == ignore, truth, np.uint8(ignore)).astype(np.uint8)
@@ -93,13 +106,25 @@ def replaced_pseudo_labels(
     return out
 
 
+def resampled_human_labels(human: np.ndarray, truth: np.ndarray, ignore: int, rng: np.random.Generator) -> np.ndarray:
+    """(N, H, W) uint8: each image's human labels moved to as many pixels drawn uniformly (without
+    replacement) among its pixels with a true class, each with that class: the random annotator's
+    choice of pixels at the same images and the same cost per image."""
+    out = np.full_like(human, ignore)
+    for i in range(len(human)):
+        free = np.flatnonzero(truth[i] != ignore)
+        picked = rng.choice(free, size=min(int((human[i] != ignore).sum()), free.size), replace=False)
+        out[i].flat[picked] = truth[i].flat[picked]
+    return out
+
+
 def class_shares(labels: np.ndarray, ignore: int, num_classes: int) -> list[float]:
     """Share (K,) of each class among the labelled pixels of ``labels``."""
     counts = np.bincount(labels[labels != ignore].ravel(), minlength=num_classes)[:num_classes]
     return (counts / max(int(counts.sum()), 1)).round(4).tolist()
 
 
-def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
+def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[str]) -> None:
     """Re-train and evaluate ``job``'s final labelled set under ``variant`` unless its JSON exists."""
     import yaml
     from omegaconf import OmegaConf
@@ -128,7 +153,8 @@ def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
     params = OmegaConf.load(job / "params.yaml")
     seed = int(section(params, "seed"))
     planner, annotator = str(params.planner.name), str(params.annotator.name)
-    target = RESULTS / variant / f"{planner}-{annotator}-s{seed}.json"
+    with_pseudo = bool(params.labelling.pseudo_labels.enabled)
+    target = RESULTS / variant / f"{planner}-{annotator}{'' if with_pseudo else '-alone'}-s{seed}.json"
     if target.exists():
         logger.info("%s: done", target.relative_to(RESULTS))
         return
@@ -137,8 +163,8 @@ def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
         OmegaConf.update(params, key, yaml.safe_load(value), force_add=True)
     layout = Layout(job)
     labelled = ImageSet.load(layout.labelled(FINAL), require_labels=True)
-    if labelled.pseudo_labels is None:
-        sys.exit(f"{layout.labelled(FINAL)}: has no pseudo labels (expected a job with labelling.pseudo_labels)")
+    if labelled.pseudo_labels is None and how.startswith("oracle"):
+        sys.exit(f"{layout.labelled(FINAL)}: has no pseudo labels to replace (--labels {how})")
     val = ImageSet.load(layout.set("val"), require_labels=True)
     test = ImageSet.load(layout.set("test"), require_labels=True)
     ignore = int(labelled.meta["classes"].get("ignore_index", 255))
@@ -147,7 +173,12 @@ def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
     truth = world_labels(labelled, World.load(job / "data" / "world"), camera)
     rng = np.random.default_rng(derive_seed(seed, "pseudo_label_ablation", how))
     pseudo = replaced_pseudo_labels(labelled.pseudo_labels, labelled.labels, truth, how, ignore, rng)
-    train_set = ImageSet(labelled.images, labelled.labels, labelled.records, labelled.meta, pseudo)
+    human = labelled.labels
+    if human_how == "random":
+        human = resampled_human_labels(
+            labelled.labels, truth, ignore, np.random.default_rng(derive_seed(seed, "human"))
+        )
+    train_set = ImageSet(labelled.images, human, labelled.records, labelled.meta, pseudo)
     checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
     result = fit(
         checkpoint,
@@ -169,6 +200,8 @@ def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
     record = {
         "variant": variant,
         "labels": how,
+        "human": human_how,
+        "pseudo_enabled": with_pseudo,
         "overrides": overrides,
         "job": job.name,
         "planner": planner,
@@ -176,14 +209,14 @@ def measure(job: Path, variant: str, how: str, overrides: list[str]) -> None:
         "seed": seed,
         "threads": int(__import__("torch").get_num_threads()),
         "labelled_images": len(labelled),
-        "human_pixels": int((labelled.labels != ignore).sum()),
+        "human_pixels": int((human != ignore).sum()),
         "pseudo_pixels": int(pseudo_mask.sum()),
         "pseudo_accuracy": float((pseudo[pseudo_mask] == truth[pseudo_mask]).mean()) if pseudo_mask.any() else None,
         "classes": list(classes),
         "shares": {
             "pseudo": class_shares(pseudo, ignore, len(classes)) if pseudo is not None else None,
             "truth_under_pseudo": class_shares(np.where(pseudo_mask, truth, ignore), ignore, len(classes)),
-            "human": class_shares(labelled.labels, ignore, len(classes)),
+            "human": class_shares(human, ignore, len(classes)),
             "truth": class_shares(truth, ignore, len(classes)),
         },
         "steps": result.steps,
@@ -217,25 +250,38 @@ def interval(values: list[float]) -> str:
     return f"{mean:+.3f} [{mean - half:+.3f}, {mean + half:+.3f}]"
 
 
-def load() -> dict[str, dict[tuple[str, str, int], dict]]:
-    """{variant: {(planner, annotator, seed): record}} from the committed files."""
-    out: dict[str, dict[tuple[str, str, int], dict]] = {}
+Results = dict[str, dict[tuple[str, str, int], dict]]
+"""{variant: {(planner, annotator, seed): record}}."""
+
+
+def load(with_pseudo: bool) -> Results:
+    """The committed results of the jobs with pseudo labels (``with_pseudo``) or of those without."""
+    out: Results = {}
     for f in sorted(RESULTS.glob("*/*.json")) if RESULTS.exists() else []:
         r = json.loads(f.read_text())
-        out.setdefault(r["variant"], {})[(r["planner"], r["annotator"], r["seed"])] = r
+        if r.get("pseudo_enabled", True) == with_pseudo:
+            out.setdefault(r["variant"], {})[(r["planner"], r["annotator"], r["seed"])] = r
     return out
 
 
 def report() -> None:
-    data = load()
+    data, alone = load(with_pseudo=True), load(with_pseudo=False)
     if "as_run" not in data:
         sys.exit(f"no as_run results in {RESULTS}; run with --variant as_run --labels as_run first")
-    reference = data["as_run"]
-    off = [abs(r["miou"] - r["job_final_miou"]) for r in reference.values()]
+    runs_as_run = [*data["as_run"].values(), *alone.get("as_run", {}).values()]
+    off = [abs(r["miou"] - r["job_final_miou"]) for r in runs_as_run]
     print(
         f"Re-training each job's final labelled set (as_run reproduces the job's final test mIoU to within "
         f"{max(off):.1e}, {len(off)} jobs)\n"
     )
+    pseudo_tables(data)
+    if "as_run" in alone and "human_random" in alone:
+        human_table(alone)
+
+
+def pseudo_tables(data: Results) -> None:
+    """The jobs with pseudo labels: every variant, the contrasts, the pseudo labels' class mix."""
+    reference = data["as_run"]
     print("| planner | annotator | variant | pseudo pixels | pseudo correct | final mIoU | Δ vs as_run | Δ vs none |")
     print("|---|---|---|---|---|---|---|---|")
     groups = sorted({(p, a) for p, a, _ in reference})
@@ -291,17 +337,43 @@ def report() -> None:
             print(f"| {planner} | {annotator} | {name} | " + " | ".join(f"{s:.3f}" for s in shares) + " |")
 
 
+def human_table(alone: Results) -> None:
+    """The jobs without pseudo labels: their human pixels as chosen against random pixels at the same images."""
+    print(
+        "\nHuman pixels at the same images, jobs without pseudo labels: the annotator's pixels (as_run) "
+        "against as many random pixels per image (human_random), final test mIoU\n"
+    )
+    print("| planner | annotator | human pixels | as_run | human_random | human_random - as_run |")
+    print("|---|---|---|---|---|---|")
+    groups = sorted({(p, a) for p, a, _ in alone["as_run"]}, key=lambda g: (g[1], g[0]))
+    annotators = sorted({a for _, a in groups})
+    rows = [g for a in annotators for g in [*(g for g in groups if g[1] == a), ("all", a)]]  # pooled per annotator
+    for planner, annotator in rows:
+        keys = [
+            k for k in alone["as_run"] if k in alone["human_random"] and k[1] == annotator and planner in ("all", k[0])
+        ]
+        if not keys:
+            continue
+        ran, moved = ([alone[v][k]["miou"] for k in keys] for v in ("as_run", "human_random"))
+        pixels = statistics.fmean(alone["as_run"][k]["human_pixels"] for k in keys)
+        print(
+            f"| {planner} | {annotator} | {pixels:.0f} | {statistics.fmean(ran):.3f} | {statistics.fmean(moved):.3f} "
+            f"| {interval([b - a for a, b in zip(ran, moved, strict=True)])} (n = {len(keys)}) |"
+        )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--variant", help="measure this variant (name of its results folder)")
     parser.add_argument("--labels", choices=LABELS, default="as_run", help="what replaces the pseudo labels")
+    parser.add_argument("--human", choices=HUMAN, default="as_run", help="what replaces the human labels")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override of the params")
-    parser.add_argument("jobs", nargs="*", type=Path, help="finished job folders with pseudo labels")
+    parser.add_argument("jobs", nargs="*", type=Path, help="finished job folders of the labelling study")
     args = parser.parse_args(argv)
     if args.variant:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
         for job in args.jobs:
-            measure(job.resolve(), args.variant, args.labels, args.set)
+            measure(job.resolve(), args.variant, args.labels, args.human, args.set)
     else:
         report()
 

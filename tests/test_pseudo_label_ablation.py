@@ -72,6 +72,25 @@ def test_oracle_all_labels_every_pixel_without_a_human_label() -> None:
     assert int((out != IGNORE).sum()) == 2 * 16 - 2 - 1  # all but the two human pixels and the one without truth
 
 
+def test_human_labels_move_to_as_many_random_true_pixels_per_image() -> None:
+    _, human, truth = _toy()
+    human[0, 1, 2] = truth[0, 1, 2]  # image 0: two human pixels, image 1: one
+    out = ablation.resampled_human_labels(human, truth, IGNORE, np.random.default_rng(5))
+    labelled = out != IGNORE
+    assert labelled.reshape(2, -1).sum(axis=1).tolist() == [2, 1]
+    np.testing.assert_array_equal(out[labelled], truth[labelled])
+    assert not labelled[1, 3, 3]
+    draws = [ablation.resampled_human_labels(human, truth, IGNORE, np.random.default_rng(s)) for s in range(20)]
+    assert len({d.tobytes() for d in draws}) > 1, "the pixels are drawn, not fixed"
+
+
+def test_oracle_variants_need_pseudo_labels() -> None:
+    _, human, truth = _toy()
+    with pytest.raises(ValueError, match="no pseudo labels"):
+        ablation.replaced_pseudo_labels(None, human, truth, "oracle", IGNORE, np.random.default_rng(0))
+    assert ablation.replaced_pseudo_labels(None, human, truth, "as_run", IGNORE, np.random.default_rng(0)) is None
+
+
 def test_unknown_variant_is_named() -> None:
     pseudo, human, truth = _toy()
     with pytest.raises(ValueError, match="'flip'"):
