@@ -98,22 +98,26 @@ def replaced_pseudo_labels(
         return np.where(chosen, truth, np.uint8(ignore)).astype(np.uint8)
     if how != "oracle_random":
         raise ValueError(f"--labels {how!r}: expected one of {', '.join(LABELS)}")
-    out = np.full_like(pseudo, ignore)
-    for i in range(len(pseudo)):
-        free = np.flatnonzero((human[i] == ignore) & (truth[i] != ignore))
-        picked = rng.choice(free, size=min(int(chosen[i].sum()), free.size), replace=False)
-        out[i].flat[picked] = truth[i].flat[picked]
-    return out
+    return true_pixels_drawn((human == ignore) & (truth != ignore), chosen, truth, ignore, rng)
 
 
 def resampled_human_labels(human: np.ndarray, truth: np.ndarray, ignore: int, rng: np.random.Generator) -> np.ndarray:
     """(N, H, W) uint8: each image's human labels moved to as many pixels drawn uniformly (without
     replacement) among its pixels with a true class, each with that class: the random annotator's
     choice of pixels at the same images and the same cost per image."""
-    out = np.full_like(human, ignore)
-    for i in range(len(human)):
-        free = np.flatnonzero(truth[i] != ignore)
-        picked = rng.choice(free, size=min(int((human[i] != ignore).sum()), free.size), replace=False)
+    return true_pixels_drawn(truth != ignore, human != ignore, truth, ignore, rng)
+
+
+def true_pixels_drawn(
+    allowed: np.ndarray, like: np.ndarray, truth: np.ndarray, ignore: int, rng: np.random.Generator
+) -> np.ndarray:
+    """(N, H, W) uint8: per image as many pixels as ``like`` (N, H, W) bool marks, drawn uniformly without
+    replacement among those ``allowed`` (N, H, W) bool marks (all of them if fewer), each with its class in
+    ``truth``; ``ignore`` elsewhere."""
+    out = np.full_like(truth, ignore)
+    for i in range(len(truth)):  # one draw per image, in image order
+        free = np.flatnonzero(allowed[i])
+        picked = rng.choice(free, size=min(int(like[i].sum()), free.size), replace=False)
         out[i].flat[picked] = truth[i].flat[picked]
     return out
 
