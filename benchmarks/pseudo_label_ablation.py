@@ -21,7 +21,11 @@ With ``--human random`` the human labels move too: each image's human pixels go 
 uniformly among the image's pixels, each with its true class (the random annotator's choice at the same
 images and cost). Run on the jobs *without* pseudo labels (``--labels as_run``), it asks whether the
 uncertainty annotator's pixels or the images its missions collected make it lose to random pixels (T2);
-on the random annotator's jobs it is a null control (another random draw, no effect expected).
+on the random annotator's jobs it is a null control (another random draw, no effect expected). With
+``--human rechosen`` the job's annotator, changed by the ``--set annotator.<key>=<value>`` overrides
+(``annotator.pool_fraction=0.5``), chooses each image's pixels again from the prediction its mission
+kept (``mission_ii/predictions``), with the label stage's generators; without overrides it gives back
+the job's own human labels, which the script checks.
 
 And optional ``--set key=value`` overrides of the job's params (``train.pseudo_label_weight=0.125``: each
 pseudo pixel weighs an eighth of a human one, so that the ~8x as many pseudo pixels weigh as much in all).
@@ -35,7 +39,7 @@ job) against ``as_run`` and against ``none`` with 95 % t-intervals, and the same
 (``all``: n = jobs; jobs of one seed share its pre-trained network, so they are not independent draws);
 the contrasts that split the effect (:data:`CONTRASTS`: label noise, the choice of pixels, the number of
 labels, the weight); the class mix of the pseudo labels against the truth under them and against the
-images' truth; then, for the jobs without pseudo labels, ``human_random`` against ``as_run``.
+images' truth; then, for the jobs without pseudo labels, every variant against ``as_run``.
 
 Usage:
     python benchmarks/pseudo_label_ablation.py --variant oracle --labels oracle JOB_DIR...
@@ -60,7 +64,7 @@ import numpy as np
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "pseudo_label_ablation"
 LABELS = ("as_run", "none", "oracle", "oracle_random", "oracle_all")
-HUMAN = ("as_run", "random")
+HUMAN = ("as_run", "random", "rechosen")
 FINAL = 9  # retrain@9 trains the final network on labelled_09
 CONTRASTS = (
     ("label noise", "as_run", "oracle"),
@@ -106,6 +110,28 @@ def resampled_human_labels(human: np.ndarray, truth: np.ndarray, ignore: int, rn
     replacement) among its pixels with a true class, each with that class: the random annotator's
     choice of pixels at the same images and the same cost per image."""
     return true_pixels_drawn(truth != ignore, human != ignore, truth, ignore, rng)
+
+
+def rechosen_human_labels(job: Path, params, labelled, truth: np.ndarray, ignore: int) -> np.ndarray:
+    """(N, H, W) uint8: the pixels ``params``' annotator requests in each mission's images (from the
+    predictions the mission kept, with the label stage's generators), answered with ``truth``; the
+    labelled set holds the missions' images in order (mission 0 first)."""
+    from ippal.config.params import section
+    from ippal.core.imageset import ImageSet
+    from ippal.labelling.oracle import answer
+    from ippal.mission.predictions import MissionPredictions
+    from ippal.pipeline.label import build_annotator, requests_for
+    from ippal.pipeline.layout import Layout
+
+    annotator, layout, seed = build_annotator(params), Layout(job), int(section(params, "seed"))
+    requests = []
+    for iteration in range(FINAL + 1):
+        folder = layout.mission(iteration)
+        predictions = MissionPredictions.load(folder / "predictions") if annotator.needs_predictions else None
+        requests += requests_for(annotator, ImageSet.load(folder / "collected"), predictions, seed, iteration)
+    if len(requests) != len(labelled):
+        sys.exit(f"{job}: {len(requests)} images in its missions, {len(labelled)} in {layout.labelled(FINAL)}")
+    return np.stack([answer(truth[k], r, ignore) for k, r in enumerate(requests)])
 
 
 def true_pixels_drawn(
@@ -182,6 +208,10 @@ def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[s
         human = resampled_human_labels(
             labelled.labels, truth, ignore, np.random.default_rng(derive_seed(seed, "human"))
         )
+    elif human_how == "rechosen":
+        human = rechosen_human_labels(job, params, labelled, truth, ignore)
+        if not overrides and not np.array_equal(human, labelled.labels):
+            sys.exit(f"{job}: re-choosing its annotator's pixels did not give back its human labels")
     train_set = ImageSet(labelled.images, human, labelled.records, labelled.meta, pseudo)
     checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
     result = fit(
@@ -279,7 +309,7 @@ def report() -> None:
         f"{max(off):.1e}, {len(off)} jobs)\n"
     )
     pseudo_tables(data)
-    if "as_run" in alone and "human_random" in alone:
+    if "as_run" in alone and len(alone) > 1:
         human_table(alone)
 
 
@@ -342,28 +372,35 @@ def pseudo_tables(data: Results) -> None:
 
 
 def human_table(alone: Results) -> None:
-    """The jobs without pseudo labels: their human pixels as chosen against random pixels at the same images."""
+    """The jobs without pseudo labels: their human pixels as chosen against other choices at the same images
+    (``human_random``, and the annotator's pixels chosen again with other settings), paired per job."""
     print(
-        "\nHuman pixels at the same images, jobs without pseudo labels: the annotator's pixels (as_run) "
-        "against as many random pixels per image (human_random), final test mIoU\n"
+        "\nHuman pixels at the same images, jobs without pseudo labels: each variant's final test mIoU against "
+        "the annotator's pixels as run (as_run)\n"
     )
-    print("| planner | annotator | human pixels | as_run | human_random | human_random - as_run |")
-    print("|---|---|---|---|---|---|")
+    print("| planner | annotator | variant | overrides | human pixels | final mIoU | Δ vs as_run | Δ vs human_random |")
+    print("|---|---|---|---|---|---|---|---|")
     groups = sorted({(p, a) for p, a, _ in alone["as_run"]}, key=lambda g: (g[1], g[0]))
     annotators = sorted({a for _, a in groups})
     rows = [g for a in annotators for g in [*(g for g in groups if g[1] == a), ("all", a)]]  # pooled per annotator
     for planner, annotator in rows:
-        keys = [
-            k for k in alone["as_run"] if k in alone["human_random"] and k[1] == annotator and planner in ("all", k[0])
-        ]
-        if not keys:
-            continue
-        ran, moved = ([alone[v][k]["miou"] for k in keys] for v in ("as_run", "human_random"))
-        pixels = statistics.fmean(alone["as_run"][k]["human_pixels"] for k in keys)
-        print(
-            f"| {planner} | {annotator} | {pixels:.0f} | {statistics.fmean(ran):.3f} | {statistics.fmean(moved):.3f} "
-            f"| {interval([b - a for a, b in zip(ran, moved, strict=True)])} (n = {len(keys)}) |"
-        )
+        for variant, records in alone.items():
+            keys = [k for k in alone["as_run"] if k in records and k[1] == annotator and planner in ("all", k[0])]
+            if variant == "as_run" or not keys:
+                continue
+            first = records[keys[0]]
+            pixels = statistics.fmean(records[k]["human_pixels"] for k in keys)
+            miou = statistics.fmean(records[k]["miou"] for k in keys)
+            deltas = [
+                "-"
+                if other == variant or not all(k in alone.get(other, {}) for k in keys)
+                else interval([records[k]["miou"] - alone[other][k]["miou"] for k in keys])
+                for other in ("as_run", "human_random")
+            ]
+            print(
+                f"| {planner} | {annotator} | {variant} | {' '.join(first['overrides']) or '-'} ({first['human']}) "
+                f"| {pixels:.0f} | {miou:.3f} (n = {len(keys)}) | {deltas[0]} | {deltas[1]} |"
+            )
 
 
 def main(argv: list[str] | None = None) -> None:
