@@ -30,16 +30,18 @@ the job's own human labels, which the script checks.
 And optional ``--set key=value`` overrides of the job's params (``train.pseudo_label_weight=0.125``: each
 pseudo pixel weighs an eighth of a human one, so that the ~8x as many pseudo pixels weigh as much in all).
 Each re-trained network is evaluated on the test set with the job's evaluator (``evaluation.inference``).
-One JSON per (variant, job) (``<planner>-<annotator>[-alone]-s<seed>.json``; ``-alone``: a job without pseudo
-labels) in ``docs/benchmarks/pseudo_label_ablation/<variant>/``; a finished one is never run again.
+One JSON per (variant, job), ``docs/benchmarks/pseudo_label_ablation/<world>/<variant>/<planner>-<annotator>
+[-alone]-s<seed>.json`` (``<world>``: the job's ``dataset.name``; ``-alone``: a job without pseudo labels);
+a finished one is never run again.
 
-Without ``--variant`` the script prints, from the committed files only: per (planner, annotator) of the
-jobs with pseudo labels, each variant's mean final test mIoU over seeds and its paired differences (same
-job) against ``as_run`` and against ``none`` with 95 % t-intervals, and the same over every job together
-(``all``: n = jobs; jobs of one seed share its pre-trained network, so they are not independent draws);
-the contrasts that split the effect (:data:`CONTRASTS`: label noise, the choice of pixels, the number of
-labels, the weight); the class mix of the pseudo labels against the truth under them and against the
-images' truth; then, for the jobs without pseudo labels, every variant against ``as_run``.
+Without ``--variant`` the script prints, from the committed files only, per world: per (planner,
+annotator) of the jobs with pseudo labels, each variant's mean final test mIoU over seeds and its paired
+differences (same job) against ``as_run`` and against ``none`` with 95 % t-intervals, and the same over
+every job together (``all``: n = jobs; jobs of one seed share its pre-trained network, so they are not
+independent draws); the contrasts that split the effect (:data:`CONTRASTS`: label noise, the choice of
+pixels, the number of labels, the weight); the class mix of the pseudo labels against the truth under
+them and against the images' truth; then, for the jobs without pseudo labels, every variant against
+``as_run`` and ``human_random``.
 
 Usage:
     python benchmarks/pseudo_label_ablation.py --variant oracle --labels oracle JOB_DIR...
@@ -184,7 +186,8 @@ def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[s
     seed = int(section(params, "seed"))
     planner, annotator = str(params.planner.name), str(params.annotator.name)
     with_pseudo = bool(params.labelling.pseudo_labels.enabled)
-    target = RESULTS / variant / f"{planner}-{annotator}{'' if with_pseudo else '-alone'}-s{seed}.json"
+    world = str(params.dataset.name)
+    target = RESULTS / world / variant / f"{planner}-{annotator}{'' if with_pseudo else '-alone'}-s{seed}.json"
     if target.exists():
         logger.info("%s: done", target.relative_to(RESULTS))
         return
@@ -288,10 +291,10 @@ Results = dict[str, dict[tuple[str, str, int], dict]]
 """{variant: {(planner, annotator, seed): record}}."""
 
 
-def load(with_pseudo: bool) -> Results:
-    """The committed results of the jobs with pseudo labels (``with_pseudo``) or of those without."""
+def load(world: Path, with_pseudo: bool) -> Results:
+    """The committed results of one world's jobs with pseudo labels (``with_pseudo``) or of those without."""
     out: Results = {}
-    for f in sorted(RESULTS.glob("*/*.json")) if RESULTS.exists() else []:
+    for f in sorted(world.glob("*/*.json")):
         r = json.loads(f.read_text())
         if r.get("pseudo_enabled", True) == with_pseudo:
             out.setdefault(r["variant"], {})[(r["planner"], r["annotator"], r["seed"])] = r
@@ -299,9 +302,19 @@ def load(with_pseudo: bool) -> Results:
 
 
 def report() -> None:
-    data, alone = load(with_pseudo=True), load(with_pseudo=False)
+    worlds = sorted(p for p in RESULTS.iterdir() if p.is_dir()) if RESULTS.exists() else []
+    if not worlds:
+        sys.exit(f"no results in {RESULTS}; run with --variant as_run --labels as_run first")
+    for world in worlds:
+        print(f"## {world.name}\n")
+        world_report(world)
+
+
+def world_report(world: Path) -> None:
+    data, alone = load(world, with_pseudo=True), load(world, with_pseudo=False)
     if "as_run" not in data:
-        sys.exit(f"no as_run results in {RESULTS}; run with --variant as_run --labels as_run first")
+        print(f"no as_run results of jobs with pseudo labels in {world}\n")
+        return
     runs_as_run = [*data["as_run"].values(), *alone.get("as_run", {}).values()]
     off = [abs(r["miou"] - r["job_final_miou"]) for r in runs_as_run]
     print(
