@@ -104,3 +104,45 @@ def test_class_shares() -> None:
         pytest.approx(1 / 3, abs=1e-4),
         0.0,
     ]
+
+
+def test_rechosen_human_labels_ask_the_annotator_again_per_mission(tmp_path, monkeypatch) -> None:
+    """Two missions of two 4x4 images; the top-2 entropy pixels of each image, answered with the truth."""
+    from omegaconf import OmegaConf
+
+    from ippal.core.imageset import ImageSet
+    from ippal.mission.predictions import MissionPredictions
+    from ippal.pipeline.layout import Layout
+
+    monkeypatch.setattr(ablation, "FINAL", 1)
+    params = OmegaConf.create(
+        {
+            "seed": 0,
+            "annotator": {
+                "_target_": "ippal.labelling.annotators.UncertainPixels",
+                "name": "uncertainty",
+                "fraction": 0.125,
+                "pixels": None,
+                "score": "entropy",
+                "pool_fraction": 0.0,
+            },
+        }
+    )
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 255, (4, 4, 4, 3), dtype=np.uint8)
+    entropy = rng.random((4, 4, 4)).astype(np.float32)
+    for i in range(2):
+        folder = Layout(tmp_path).mission(i)
+        ImageSet(images[2 * i : 2 * i + 2]).save(folder / "collected")
+        zeros = np.zeros((2, 4, 4), np.float32)
+        MissionPredictions(np.zeros((2, 4, 4), np.uint8), entropy[2 * i : 2 * i + 2], zeros, 3, "bald").write_into(
+            folder / "predictions"
+        )
+    labelled = ImageSet(images, np.full((4, 4, 4), IGNORE, np.uint8))
+    truth = rng.integers(0, 3, (4, 4, 4), dtype=np.uint8)
+    out = ablation.rechosen_human_labels(tmp_path, params, labelled, truth, IGNORE)
+    for k in range(4):
+        top2 = np.argsort(entropy[k].ravel())[-2:]
+        expected = np.full(16, IGNORE, np.uint8)
+        expected[top2] = truth[k].ravel()[top2]
+        np.testing.assert_array_equal(out[k].ravel(), expected, err_msg=f"image {k}")
