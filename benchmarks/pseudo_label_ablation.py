@@ -158,6 +158,7 @@ def class_shares(labels: np.ndarray, ignore: int, num_classes: int) -> list[floa
 
 def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[str]) -> None:
     """Re-train and evaluate ``job``'s final labelled set under ``variant`` unless its JSON exists."""
+    import torch
     import yaml
     from omegaconf import OmegaConf
 
@@ -178,21 +179,44 @@ def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[s
     )
     from ippal.pipeline.evaluation_config import EvaluationConfig
     from ippal.pipeline.layout import Layout
+    from ippal.report.records import JOB_RECORD, job_complete
     from ippal.uav.camera import Camera, CameraConfig
     from ippal.world.world import World
 
     set_threads()
+    if not job_complete(job):
+        sys.exit(f"{job}: not a finished job folder (expected {JOB_RECORD}, metrics/summary.json and params.yaml)")
     params = OmegaConf.load(job / "params.yaml")
     seed = int(section(params, "seed"))
     planner, annotator = str(params.planner.name), str(params.annotator.name)
     with_pseudo = bool(params.labelling.pseudo_labels.enabled)
     world = str(params.dataset.name)
     target = RESULTS / world / variant / f"{planner}-{annotator}{'' if with_pseudo else '-alone'}-s{seed}.json"
+    for other in sorted(target.parent.glob("*.json")):  # one variant, one setting
+        done = json.loads(other.read_text())
+        if (done["labels"], done.get("human", "as_run"), done["overrides"]) != (how, human_how, overrides):
+            sys.exit(
+                f"{other}: variant {variant!r} was measured with --labels {done['labels']} --human "
+                f"{done.get('human', 'as_run')} --set {done['overrides']}, not --labels {how} --human {human_how} "
+                f"--set {overrides}: give this setting a variant name of its own"
+            )
     if target.exists():
         logger.info("%s: done", target.relative_to(RESULTS))
         return
+    threads = json.loads((job / JOB_RECORD).read_text()).get("threads")
+    if threads is not None and threads != torch.get_num_threads():
+        logger.warning(
+            "%s ran with %d threads, this re-training with %d: as_run will not reproduce it bit for bit "
+            "(set OMP_NUM_THREADS=%d)",
+            job.name,
+            threads,
+            torch.get_num_threads(),
+            threads,
+        )
     for item in overrides:
-        key, _, value = item.partition("=")
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            sys.exit(f"--set {item!r}: expected KEY=VALUE, e.g. train.pseudo_label_weight=0.125")
         OmegaConf.update(params, key, yaml.safe_load(value), force_add=True)
     layout = Layout(job)
     labelled = ImageSet.load(layout.labelled(FINAL), require_labels=True)
@@ -244,7 +268,7 @@ def measure(job: Path, variant: str, how: str, human_how: str, overrides: list[s
         "planner": planner,
         "annotator": annotator,
         "seed": seed,
-        "threads": int(__import__("torch").get_num_threads()),
+        "threads": torch.get_num_threads(),
         "labelled_images": len(labelled),
         "human_pixels": int((human != ignore).sum()),
         "pseudo_pixels": int(pseudo_mask.sum()),
