@@ -43,7 +43,12 @@ pixels, the number of labels, the weight); the class mix of the pseudo labels ag
 them and against the images' truth; then, for the jobs without pseudo labels, every variant against
 ``as_run`` and ``human_random``.
 
+``--standard SWEEP_DIR...`` runs every variant of :data:`STANDARD` (those of docs/labelling.md) on every
+finished job of the random and uncertainty annotators in the labelling study's sweep folders, most
+telling first (run it with the jobs' threads: ``OMP_NUM_THREADS=1`` for jobs run two at a time).
+
 Usage:
+    OMP_NUM_THREADS=1 python benchmarks/pseudo_label_ablation.py --standard sweeps/study_labelling_dubai
     python benchmarks/pseudo_label_ablation.py --variant oracle --labels oracle JOB_DIR...
     python benchmarks/pseudo_label_ablation.py --variant human_random --human random JOB_DIR...
     python benchmarks/pseudo_label_ablation.py --variant weight_0125 --set train.pseudo_label_weight=0.125 JOB_DIR...
@@ -76,6 +81,24 @@ CONTRASTS = (
     ("pseudo weight 1/8", "weight_0125", "as_run"),
 )
 """(what the difference measures, treatment, reference): paired over the same jobs."""
+STANDARD = (
+    # (variant, --labels, --human, --set overrides, the jobs it re-trains)
+    ("as_run", "as_run", "as_run", (), "all"),
+    ("none", "none", "as_run", (), "pseudo"),
+    ("oracle", "oracle", "as_run", (), "pseudo"),
+    ("oracle_random", "oracle_random", "as_run", (), "pseudo"),
+    ("oracle_all", "oracle_all", "as_run", (), "pseudo"),
+    ("human_random", "as_run", "random", (), "alone"),
+    ("weight_0125", "as_run", "as_run", ("train.pseudo_label_weight=0.125",), "pseudo"),
+    ("pool_0", "as_run", "rechosen", ("annotator.pool_fraction=0.0",), "alone uncertainty"),
+    ("pool_02", "as_run", "rechosen", ("annotator.pool_fraction=0.2",), "alone uncertainty"),
+    ("pool_05", "as_run", "rechosen", ("annotator.pool_fraction=0.5",), "alone uncertainty"),
+    ("score_acquisition", "as_run", "rechosen", ("annotator.score=acquisition",), "alone uncertainty"),
+)
+"""The variants measured on the synthetic world (docs/labelling.md), in the order ``--standard`` runs them.
+Jobs: ``all`` every job of the random and uncertainty annotators; ``pseudo`` those with pseudo labels;
+``alone`` those without; ``alone uncertainty`` the uncertainty annotator's jobs without pseudo labels."""
+STANDARD_ANNOTATORS = ("random", "uncertainty")
 
 logger = logging.getLogger("pseudo_label_ablation")
 
@@ -440,15 +463,82 @@ def human_table(alone: Results) -> None:
             )
 
 
+def standard_jobs(sweep: Path) -> dict[str, list[Path]]:
+    """The job folders of ``sweep`` that the standard variants re-train, per job set of :data:`STANDARD`.
+
+    A job is taken when it is finished (:func:`ippal.report.records.job_complete`), its annotator is one of
+    :data:`STANDARD_ANNOTATORS` and it still holds its final labelled set: a job restored from a committed
+    record (``sweep.records``) holds results only and is skipped, with a warning.
+    """
+    from omegaconf import OmegaConf
+
+    from ippal.pipeline.layout import Layout
+    from ippal.report.records import job_complete
+
+    sets: dict[str, list[Path]] = {"all": [], "pseudo": [], "alone": [], "alone uncertainty": []}
+    for job in sorted(p for p in sweep.iterdir() if p.is_dir() and job_complete(p)):
+        params = OmegaConf.load(job / "params.yaml")
+        annotator = str(params.annotator.name)
+        if annotator not in STANDARD_ANNOTATORS:
+            continue
+        if not (Layout(job).labelled(FINAL) / "manifest.json").is_file():
+            logger.warning(
+                "%s: finished but without %s (restored from a record?): skipped", job.name, Layout(job).labelled(FINAL)
+            )
+            continue
+        with_pseudo = bool(params.labelling.pseudo_labels.enabled)
+        sets["all"].append(job)
+        sets["pseudo" if with_pseudo else "alone"].append(job)
+        if not with_pseudo and annotator == "uncertainty":
+            sets["alone uncertainty"].append(job)
+    return sets
+
+
+def run_standard(sweeps: list[Path]) -> None:
+    """Measure every :data:`STANDARD` variant on the jobs of ``sweeps`` (labelling-study sweep folders).
+
+    Resumable like ``--variant``: a (variant, job) whose JSON exists is not run again, and jobs that
+    finish later are taken by the next call.
+    """
+    if not sweeps:
+        sys.exit("--standard: give the labelling study's sweep folders, e.g. sweeps/study_labelling_dubai")
+    sets: dict[str, list[Path]] = {}
+    for sweep in sweeps:
+        if not sweep.is_dir():
+            sys.exit(
+                f"--standard {sweep}: not a folder (expected a labelling study's sweep folder, "
+                "e.g. sweeps/study_labelling)"
+            )
+        for name, jobs in standard_jobs(sweep.resolve()).items():
+            sets.setdefault(name, []).extend(jobs)
+    if not sets.get("all"):
+        sys.exit(
+            f"--standard {' '.join(map(str, sweeps))}: no finished job of the "
+            f"{'/'.join(STANDARD_ANNOTATORS)} annotators with its labelled sets"
+        )
+    logger.info("%d jobs (%d with pseudo labels)", len(sets["all"]), len(sets["pseudo"]))
+    for variant, how, human_how, overrides, which in STANDARD:
+        for job in sets[which]:
+            measure(job, variant, how, human_how, list(overrides))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--variant", help="measure this variant (name of its results folder)")
     parser.add_argument("--labels", choices=LABELS, default="as_run", help="what replaces the pseudo labels")
     parser.add_argument("--human", choices=HUMAN, default="as_run", help="what replaces the human labels")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override of the params")
+    parser.add_argument(
+        "--standard", action="store_true", help="measure every variant of STANDARD; the arguments are sweep folders"
+    )
     parser.add_argument("jobs", nargs="*", type=Path, help="finished job folders of the labelling study")
     args = parser.parse_args(argv)
-    if args.variant:
+    if args.standard:
+        if args.variant or args.set or args.labels != "as_run" or args.human != "as_run":
+            parser.error("--standard runs the variants of STANDARD: give no --variant, --labels, --human or --set")
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
+        run_standard(args.jobs)
+    elif args.variant:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
         for job in args.jobs:
             measure(job.resolve(), args.variant, args.labels, args.human, args.set)

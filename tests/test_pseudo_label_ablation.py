@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 
 import numpy as np
 import pytest
@@ -146,3 +147,98 @@ def test_rechosen_human_labels_ask_the_annotator_again_per_mission(tmp_path, mon
         expected = np.full(16, IGNORE, np.uint8)
         expected[top2] = truth[k].ravel()[top2]
         np.testing.assert_array_equal(out[k].ravel(), expected, err_msg=f"image {k}")
+
+
+def _job(root, name: str, annotator: str, pseudo: bool, labelled: bool = True, finished: bool = True):
+    """A job folder as a study sweep leaves it: job.json, metrics/summary.json, params.yaml, labelled_09."""
+    from omegaconf import OmegaConf
+
+    from ippal.pipeline.layout import Layout
+
+    job = root / name
+    (job / "metrics").mkdir(parents=True)
+    params = {
+        "seed": 0,
+        "planner": {"name": "cmaes"},
+        "annotator": {"name": annotator},
+        "labelling": {"pseudo_labels": {"enabled": pseudo}},
+        "dataset": {"name": "toyworld"},
+    }
+    OmegaConf.save(OmegaConf.create(params), job / "params.yaml")
+    if finished:
+        (job / "job.json").write_text("{}")
+        (job / "metrics" / "summary.json").write_text("{}")
+    if labelled:
+        folder = Layout(job).labelled(ablation.FINAL)
+        folder.mkdir(parents=True)
+        (folder / "manifest.json").write_text("{}")
+    return job
+
+
+def test_standard_jobs_take_finished_random_and_uncertainty_jobs_with_their_labelled_sets(tmp_path) -> None:
+    made = {
+        "random-pseudo": _job(tmp_path, "0-random-pseudo", "random", True),
+        "uncertainty-pseudo": _job(tmp_path, "1-uncertainty-pseudo", "uncertainty", True),
+        "random-alone": _job(tmp_path, "2-random-alone", "random", False),
+        "uncertainty-alone": _job(tmp_path, "3-uncertainty-alone", "uncertainty", False),
+    }
+    _job(tmp_path, "4-dense", "dense", False)  # not an annotator of the ablation
+    _job(tmp_path, "5-restored", "random", True, labelled=False)  # results only
+    _job(tmp_path, "6-running", "uncertainty", False, finished=False)
+    sets = ablation.standard_jobs(tmp_path)
+    assert sets["all"] == sorted(made.values())
+    assert sets["pseudo"] == [made["random-pseudo"], made["uncertainty-pseudo"]]
+    assert sets["alone"] == [made["random-alone"], made["uncertainty-alone"]]
+    assert sets["alone uncertainty"] == [made["uncertainty-alone"]]
+
+
+def test_standard_variants_are_the_settings_measured_on_the_synthetic_world() -> None:
+    """Each committed synthetic variant is one STANDARD entry: its settings, on its set of jobs."""
+    committed = ablation.RESULTS / "synthetic"
+    folders = sorted(p.name for p in committed.iterdir() if p.is_dir())
+    assert folders == sorted(v[0] for v in ablation.STANDARD)
+    wanted = {
+        "all": lambda r: True,
+        "pseudo": lambda r: r.get("pseudo_enabled", True),
+        "alone": lambda r: not r.get("pseudo_enabled", True),
+        "alone uncertainty": lambda r: not r.get("pseudo_enabled", True) and r["annotator"] == "uncertainty",
+    }
+    as_run = [json.loads(f.read_text()) for f in sorted((committed / "as_run").glob("*.json"))]
+    for variant, how, human_how, overrides, which in ablation.STANDARD:
+        records = [json.loads(f.read_text()) for f in sorted((committed / variant).glob("*.json"))]
+        assert {(r["labels"], r.get("human", "as_run"), tuple(r["overrides"])) for r in records} == {
+            (how, human_how, overrides)
+        }, variant
+        assert sorted(r["job"] for r in records) == sorted(r["job"] for r in as_run if wanted[which](r)), variant
+
+
+def test_a_folder_that_is_not_a_finished_job_is_named(tmp_path) -> None:
+    job = _job(tmp_path, "0-running", "random", True, finished=False)
+    with pytest.raises(SystemExit, match="0-running: not a finished job folder"):
+        ablation.measure(job, "as_run", "as_run", "as_run", [])
+
+
+def test_a_variant_name_measured_with_another_setting_is_refused(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(ablation, "RESULTS", tmp_path / "results")
+    done = tmp_path / "results" / "toyworld" / "weight" / "cmaes-random-s1.json"
+    done.parent.mkdir(parents=True)
+    done.write_text(json.dumps({"labels": "as_run", "human": "as_run", "overrides": ["train.pseudo_label_weight=0.5"]}))
+    job = _job(tmp_path, "0-random", "random", True)
+    with pytest.raises(SystemExit, match="give this setting a variant name of its own"):
+        ablation.measure(job, "weight", "as_run", "as_run", ["train.pseudo_label_weight=0.25"])
+
+
+def test_a_set_without_key_value_is_named(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(ablation, "RESULTS", tmp_path / "results")
+    job = _job(tmp_path, "0-random", "random", True)
+    with pytest.raises(SystemExit, match="expected KEY=VALUE"):
+        ablation.measure(job, "weight", "as_run", "as_run", ["train.pseudo_label_weight"])
+
+
+def test_standard_refuses_a_missing_sweep_folder_and_other_options(tmp_path) -> None:
+    with pytest.raises(SystemExit, match="not a folder"):
+        ablation.run_standard([tmp_path / "absent"])
+    with pytest.raises(SystemExit, match="no finished job"):
+        ablation.run_standard([tmp_path])
+    with pytest.raises(SystemExit):
+        ablation.main(["--standard", "--variant", "x", str(tmp_path)])
