@@ -203,6 +203,18 @@ def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(projec
 
     fresh = tmp_path / "machine"
     fresh.mkdir()
+    warm = sweep(
+        project_root,
+        fresh,
+        "planner=coverage",
+        "seed=1",
+        "sweep.name=pair",
+        f"sweep.records={records}",
+        "sweep.shared_only=true",
+    )
+    assert warm.returncode == 0, warm.stderr[-3000:]
+    assert "it will be restored from the committed record" in warm.stderr, warm.stderr[-3000:]
+    assert not list((fresh / "sweeps" / "shared").glob("pretrain-*")), "a job to restore needs no pre-training"
     restored = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
     assert restored.returncode == 0, restored.stderr[-3000:]
     assert "restored, not run again" in restored.stderr and "mission 0:" not in restored.stderr, "nothing ran"
@@ -215,6 +227,12 @@ def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(projec
     again = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
     assert "finished before with this config" in again.stderr, again.stderr[-3000:]
 
+    for args in (("sweep.name=pair",), ("sweep.name=later", "sweep.records=null")):
+        warm = sweep(project_root, fresh, "planner=coverage", "seed=1", *args, "sweep.shared_only=true")
+        assert warm.returncode == 0, warm.stderr[-3000:]
+        reason = "it finished before" if args == ("sweep.name=pair",) else "it will be copied from the finished job"
+        assert reason in warm.stderr, warm.stderr[-3000:]
+    assert not list((fresh / "sweeps" / "shared").glob("pretrain-*")), "nothing to run, nothing pre-trained"
     copy = sweep(project_root, fresh, "planner=coverage", "seed=1", "sweep.name=later", "sweep.records=null")
     assert "copied, not run again" in copy.stderr, "the restored folder is a finished job to copy"
     collect(fresh / "sweeps" / "pair", tmp_path / "back")

@@ -149,7 +149,9 @@ class SweepSection:
     """true: compute (or find) each job's shared stages (``tile_dataset``, ``pretrain``) in ``shared_dir`` and
     nothing else. Run one at a time with every core before a parallel sweep of the same grid, so that its
     jobs do not wait for each other's pre-training (a bald_ensemble pre-training is ~22 minutes):
-    ``scripts/run_studies.sh`` does this for the studies it runs in parallel."""
+    ``scripts/run_studies.sh`` does this for the studies it runs in parallel. A job that will not run (with
+    ``resume``: finished before, to be copied, or to be restored from a record) is passed over: it needs no
+    shared stage."""
     keep_maps: bool = True
     """false: once a job has finished (and whenever a sweep finds it finished, or copies it), delete the
     fused terrain maps of its missions (``data/missions/mission_*/maps/``, ~13 MB per mission on the

@@ -112,9 +112,9 @@ def _resolve_dir(path: str) -> Path:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="sweep")
 def main(cfg: DictConfig) -> float:
     from ippal.core.logs import set_levels
-    from ippal.pipeline.jobs import finished_job, prepare_shared, prune_maps, run_job
-    from ippal.pipeline.restore import find_recorded, restore_job
-    from ippal.pipeline.reuse import copy_job, find_finished, log_copy_if_copied
+    from ippal.pipeline.jobs import prepare_shared, prune_maps, run_job
+    from ippal.pipeline.restore import restore_job
+    from ippal.pipeline.reuse import copy_job, log_copy_if_copied
 
     _quiet_mlflow()
     set_levels()  # Hydra configured the handlers (hydra.job_logging in conf/sweep.yaml)
@@ -134,25 +134,35 @@ def main(cfg: DictConfig) -> float:
         if rule is not None:
             logger.info("job %s is excluded by sweep.exclude[%d]: not run", job_dir.name, rule)
             return float("nan")
+        done_before = _results_without_running(cfg, params, job_dir, records)
         if cfg.sweep.shared_only:
+            if done_before is not None:
+                # A job that will be copied or restored needs no pre-training: on a new machine a study
+                # whose jobs all have records would otherwise pre-train every seed again for nothing.
+                logger.info(
+                    "job %s: %s, so it needs no shared stages; sweep.shared_only: nothing computed",
+                    job_dir.name,
+                    _DONE_BEFORE[done_before[0]].format(done_before[1]),
+                )
+                return float("nan")
             shared_root = _resolve_dir(cfg.sweep.shared_dir)
             shared_root.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=shared_root, prefix=".shared-only-") as scratch:
                 done = prepare_shared(params, Path(scratch), shared_root)  # links go to the scratch folder
             logger.info("job %s: its shared stages are ready (%s); sweep.shared_only: not run", job_dir.name, done)
             return float("nan")
-        if cfg.sweep.resume and finished_job(params, job_dir):
+        if done_before is None:
+            run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), resume=cfg.sweep.resume)
+        elif done_before[0] == "finished":
             logger.info(
                 "job %s finished before with this config (job.json): not run again (sweep.resume=false runs it)",
                 job_dir.name,
             )
             log_copy_if_copied(params, job_dir)
-        elif cfg.sweep.resume and cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
-            copy_job(source, job_dir, params)
-        elif cfg.sweep.resume and records is not None and (record := find_recorded(params, records)):
-            restore_job(record, job_dir, params)
+        elif done_before[0] == "copy":
+            copy_job(done_before[1], job_dir, params)
         else:
-            run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), resume=cfg.sweep.resume)
+            restore_job(done_before[1], job_dir, params)
     except IppalError as exc:
         logger.error("job %s failed: %s", job_dir.name, exc)
         raise
@@ -169,6 +179,35 @@ def main(cfg: DictConfig) -> float:
     import json
 
     return float(json.loads(summary)["auc"]["miou"])
+
+
+_DONE_BEFORE = {
+    "finished": "it finished before with this config ({})",
+    "copy": "it will be copied from the finished job {}",
+    "record": "it will be restored from the committed record {}",
+}
+
+
+def _results_without_running(
+    cfg: DictConfig, params: DictConfig, job_dir: Path, records: Path | None
+) -> tuple[str, Path] | None:
+    """Where a job's results come from without running it (with ``sweep.resume``), in this order:
+    ``("finished", job_dir)`` its own finished folder, ``("copy", folder)`` a finished job of the same
+    config elsewhere under the sweeps root (``sweep.reuse``), ``("record", path)`` a committed record
+    with its results digest (``sweep.records``); None when it has to run."""
+    from ippal.pipeline.jobs import finished_job
+    from ippal.pipeline.restore import find_recorded
+    from ippal.pipeline.reuse import find_finished
+
+    if not cfg.sweep.resume:
+        return None
+    if finished_job(params, job_dir):
+        return "finished", job_dir
+    if cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
+        return "copy", source
+    if records is not None and (record := find_recorded(params, records)):
+        return "record", record
+    return None
 
 
 _ABSENT = object()
