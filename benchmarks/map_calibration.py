@@ -181,7 +181,7 @@ def measure_mission(root: Path, params, iteration: int) -> dict:
         rows[name] = calibration(view.max(axis=1)[valid], (view.argmax(axis=1) == truth)[valid])
     collected_hits = under_pixels(hits, poses, footprint, size, cell_m)
     if bool(params.labelling.pseudo_labels.enabled):
-        rows.update(_pseudo_rows(params, layout, iteration, tmap, collected, stored_view, truth, valid))
+        rows.update(_pseudo_rows(params, layout, iteration, tmap, collected, footprint, stored_view, truth, valid))
 
     by_hits: dict[str, list[dict]] = {"map": [], "collected, sum": [], "network": []}
     for low, high in HIT_BINS:
@@ -204,7 +204,9 @@ def measure_mission(root: Path, params, iteration: int) -> dict:
     }
 
 
-def _pseudo_rows(params, layout, iteration: int, tmap, collected, stored_view, truth, valid) -> dict[str, dict]:
+def _pseudo_rows(
+    params, layout, iteration: int, tmap, collected, footprint, stored_view, truth, valid
+) -> dict[str, dict]:
     """For a run with pseudo labels: the stored map on the pixels that pass the pseudo-label tests
     (``map, candidates``: confidence and score, no human label) and on those the label stage chose
     (``map, pseudo labels``: the class-balanced draw, read back from the labelled set)."""
@@ -219,10 +221,8 @@ def _pseudo_rows(params, layout, iteration: int, tmap, collected, stored_view, t
     ignore = int(labelled.meta["classes"].get("ignore_index", 255))
     human = labelled.labels[-n:] != ignore  # the mission's images are the last n of its labelled set
     layer = sorted(tmap.means)[0]
-    scores = under_pixels(
-        tmap.means[layer], collected.poses, _footprint(params), collected.image_size, tmap.grid.cell_m
-    )
-    observed = under_pixels(tmap.hits > 0, collected.poses, _footprint(params), collected.image_size, tmap.grid.cell_m)
+    scores = under_pixels(tmap.means[layer], collected.poses, footprint, collected.image_size, tmap.grid.cell_m)
+    observed = under_pixels(tmap.hits > 0, collected.poses, footprint, collected.image_size, tmap.grid.cell_m)
     view = MapView(stored_view, scores, observed)
     allowed = candidates(view, human, cfg, score_threshold(tmap, layer, cfg.max_score_quantile)) & valid
     confidence, classes = stored_view.max(axis=1), stored_view.argmax(axis=1)
@@ -232,14 +232,6 @@ def _pseudo_rows(params, layout, iteration: int, tmap, collected, stored_view, t
         chosen = (pseudo != ignore) & valid
         out["map, pseudo labels"] = calibration(confidence[chosen], (pseudo == truth)[chosen])
     return out
-
-
-def _footprint(params) -> tuple[float, float]:
-    from omegaconf import OmegaConf
-
-    from ippal.uav.camera import Camera, CameraConfig
-
-    return Camera(CameraConfig(**OmegaConf.to_container(params.uav.camera))).footprint_size_m()
 
 
 def _fmt(value, spec: str) -> str:
