@@ -242,6 +242,43 @@ def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(projec
     assert returned == original, "the record survives the round trip"
 
 
+def test_results_of_another_platform_run_again_unless_reuse_is_asked(project_root, parallel_sweep, tmp_path):
+    """A job's record made on another machine (its platform changed): with the default
+    sweep.other_platforms=run the job is neither restored nor taken as finished, it runs here and records
+    this machine; with reuse it is restored, keeping the record's platform. A shared stage computed on
+    another platform is refused, naming it."""
+    from ippal.core.platform import LEGACY, here, key
+    from ippal.report.records import collect
+
+    records = tmp_path / "docs" / "studies"
+    collect(parallel_sweep / "sweeps" / "pair", records / "pair")
+    (record,) = (records / "pair" / "jobs").glob("coverage-*-s1-*.json")
+    data = json.loads(record.read_text())
+    assert key(data["platform"]) == here(), "a job run here records this machine"
+    data["platform"] = LEGACY
+    record.write_text(json.dumps(data))
+    fresh, args = tmp_path / "machine", ("planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
+    fresh.mkdir()
+    warm = sweep(project_root, fresh, *args, "sweep.shared_only=true")
+    assert warm.returncode == 0 and "its shared stages are ready" in warm.stderr, warm.stderr[-3000:]
+    restored = sweep(project_root, fresh, *args, "sweep.other_platforms=reuse")
+    assert "restored, not run again" in restored.stderr, restored.stderr[-3000:]
+    job = fresh / "sweeps" / "pair" / "0-coverage-bald_mc-synthetic-s1"
+    assert json.loads((job / "job.json").read_text())["platform"] == LEGACY
+    again = sweep(project_root, fresh, *args)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "not on this machine: run here" in again.stderr and "mission 0:" in again.stderr, again.stderr[-3000:]
+    assert key(json.loads((job / "job.json").read_text())["platform"]) == here()
+
+    (marker,) = (fresh / "sweeps" / "shared").glob("pretrain-*/complete.json")
+    marker.write_text(json.dumps({**json.loads(marker.read_text()), "platform": LEGACY}))
+    refused = sweep(
+        project_root, fresh, "planner=coverage", "seed=1", "sweep.name=third", "sweep.records=null", "sweep.reuse=false"
+    )
+    assert refused.returncode != 0 and "this shared stage was computed on Intel Xeon" in refused.stderr
+    assert str(marker) in refused.stderr, refused.stderr[-3000:]
+
+
 def test_stamping_a_record_gives_the_digest_of_its_sweep_job(project_root, parallel_sweep, tmp_path):
     """A record collected before digests were recorded gets, from its study's overrides and its own factors,
     the digest its sweep job has; a record the overrides do not describe is refused, by name."""

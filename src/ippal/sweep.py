@@ -152,6 +152,7 @@ def main(cfg: DictConfig) -> float:
             logger.info("job %s: its shared stages are ready (%s); sweep.shared_only: not run", job_dir.name, done)
             return float("nan")
         if done_before is None:
+            _set_aside_other_platform(params, job_dir, cfg.sweep.resume)
             run_job(params, job_dir, _resolve_dir(cfg.sweep.shared_dir), resume=cfg.sweep.resume)
         elif done_before[0] == "finished":
             logger.info(
@@ -195,19 +196,41 @@ def _results_without_running(
     ``("finished", job_dir)`` its own finished folder, ``("copy", folder)`` a finished job of the same
     config elsewhere under the sweeps root (``sweep.reuse``), ``("record", path)`` a committed record
     with its results digest (``sweep.records``); None when it has to run."""
+    from ippal.core.platform import here, key
     from ippal.pipeline.jobs import finished_job
     from ippal.pipeline.restore import find_recorded
     from ippal.pipeline.reuse import find_finished
+    from ippal.report.records import platform_of_job
 
     if not cfg.sweep.resume:
         return None
-    if finished_job(params, job_dir):
-        return "finished", job_dir
-    if cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir)):
-        return "copy", source
-    if records is not None and (record := find_recorded(params, records)):
-        return "record", record
+    platforms = [here(), None] if cfg.sweep.other_platforms == "reuse" else [here()]
+    for platform in platforms:  # this machine's results first; with "reuse", then any platform's
+        if finished_job(params, job_dir) and platform in (None, key(platform_of_job(job_dir))):
+            return "finished", job_dir
+        if cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir, platform)):
+            return "copy", source
+        if records is not None and (record := find_recorded(params, records, platform)):
+            return "record", record
     return None
+
+
+def _set_aside_other_platform(params: DictConfig, job_dir: Path, resume: bool) -> None:
+    """Before a job runs in ``job_dir``: if the folder holds this config's finished results of another
+    platform (``sweep.other_platforms=run``), say so and empty it, so that nothing of them is resumed."""
+    from ippal.core.platform import label
+    from ippal.pipeline.jobs import finished_job
+    from ippal.pipeline.reuse import clear_job_folder
+    from ippal.report.records import platform_of_job
+
+    if resume and finished_job(params, job_dir):
+        logger.info(
+            "job %s: its finished results were computed on %s, not on this machine: run here "
+            "(sweep.other_platforms=run)",
+            job_dir.name,
+            label(platform_of_job(job_dir)),
+        )
+        clear_job_folder(job_dir)
 
 
 _ABSENT = object()

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from ippal.core.errors import DataError
+from ippal.core.platform import LEGACY, fingerprint
 from ippal.report.progress import grid, jobs_at_once, main, study_progress
 
 MULTIRUN = {
@@ -27,7 +28,7 @@ def job(study: Path, n: int, point: dict, seconds: float | None = None, reused: 
     overrides = [f"{k}={v}" for k, v in point.items()]
     (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides[::-1]))  # order does not matter
     if seconds is not None:
-        record = {"seconds": {"mission@0": seconds / 2, "retrain@0": seconds / 2}}
+        record = {"seconds": {"mission@0": seconds / 2, "retrain@0": seconds / 2}, "platform": fingerprint()}
         if reused:
             record["reused_from"] = reused
         (folder / "job.json").write_text(json.dumps(record))
@@ -72,6 +73,24 @@ def test_states_and_the_time_left_per_group(tmp_path, caplog):
     assert study_progress(study).seconds_left == pytest.approx((2 * 600 + 2 * 300 + 2 * 450) / 2)
 
 
+def test_a_job_finished_on_another_platform_waits_unless_the_sweep_reuses_it(tmp_path):
+    """sweep.other_platforms=run (the default) runs it here again, so it is counted as unfinished; reuse
+    takes it."""
+    study = tmp_path / "sweeps" / "study_x"
+    study.mkdir(parents=True)
+    (study / "multirun.yaml").write_text(yaml.safe_dump(MULTIRUN))
+    points = grid(MULTIRUN)
+    job(study, 0, points[0], seconds=600)
+    elsewhere = job(study, 2, points[2], seconds=300)
+    record = json.loads((elsewhere / "job.json").read_text())
+    (elsewhere / "job.json").write_text(json.dumps({**record, "platform": LEGACY}))
+    progress = study_progress(study)
+    assert (progress.finished, progress.unfinished, progress.seconds) == (1, 1, [600.0])
+    reusing = {**MULTIRUN, "sweep": {**MULTIRUN["sweep"], "other_platforms": "reuse"}}
+    (study / "multirun.yaml").write_text(yaml.safe_dump(reusing))
+    assert study_progress(study).finished == 2
+
+
 JOBLIB = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
 
 
@@ -88,7 +107,7 @@ def test_a_boolean_grid_finds_the_folders_hydra_wrote_with_capitals(tmp_path):
         (folder / ".hydra" / "overrides.yaml").write_text(
             yaml.safe_dump(["seed=0", f"labelling.pseudo_labels.enabled={flag}"])
         )
-    (study / "0-job" / "job.json").write_text(json.dumps({"seconds": {"mission@0": 60.0}}))
+    (study / "0-job" / "job.json").write_text(json.dumps({"seconds": {"mission@0": 60.0}, "platform": fingerprint()}))
     progress = study_progress(study)
     assert (progress.jobs, progress.finished, progress.unfinished, progress.to_run) == (2, 1, 1, 0)
 

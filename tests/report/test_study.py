@@ -260,3 +260,35 @@ def test_retrain_losses_count_superset_pairs_losing_more_than_the_threshold():
     ]
     assert study.retrain_losses(records) == {"threshold": 0.02, "pairs": 5, "losing": 2}
     assert study.retrain_losses(records, threshold=0.005)["losing"] == 3
+
+
+def test_jobs_of_two_platforms_are_not_paired(tmp_path):
+    """Seed 2's cmaes / bald_mc job made on another machine: its comparisons pair seeds 0 and 1 only (the
+    difference of those two, by hand), name seed 2, and the report says which platforms made the jobs;
+    the findings' pairing drops it too."""
+    from ippal.core.platform import LEGACY
+    from ippal.report.findings import Comparison, compare
+
+    folder = tmp_path / "study_small"
+    shutil.copytree(FIXTURE, folder)
+    for path in (folder / "jobs").glob("*.json"):
+        data = json.loads(path.read_text())
+        moved = data["config"]["planner"] == "cmaes" and data["config"]["acquisition"] == "bald_mc"
+        data["platform"] = {**LEGACY, "cpu_model": "AMD EPYC"} if moved and data["config"]["seed"] == 2 else LEGACY
+        path.write_text(json.dumps(data))
+    summary = study.build(folder)
+    cmaes = summary["groups"]["cmaes / bald_mc"]
+    for versus, other in ((cmaes["vs_reference"], "coverage / bald_mc"), (cmaes["vs_control"], "cmaes / random")):
+        assert versus["other_platform_seeds"] == [2] and versus["auc_miou"]["n"] == 2
+        diffs = [AUC["cmaes / bald_mc"][s] - AUC[other][s] for s in (0, 1)]
+        assert versus["auc_miou"]["mean"] == pytest.approx(sum(diffs) / 2)
+    assert "other_platform_seeds" not in summary["groups"]["cmaes / random"]["vs_reference"]
+    assert set(summary["seconds"]["platforms"].values()) == {8, 1}
+    text = (folder / "report.md").read_text()
+    assert "seed 2 not paired: other platforms" in text and "never paired" in text
+
+    result = compare(
+        load_records(folder),
+        Comparison("cmaes vs coverage", {"planner": "cmaes", "acquisition": "bald_mc"}, {"planner": "coverage"}),
+    )
+    assert result["seeds"] == [0, 1] and result["other_platform_pairs"] == 1

@@ -25,11 +25,15 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.results import results_config, results_digest, set_aside_earlier_behaviour
+from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json, write_json
+from ippal.core.platform import fingerprint, here
+from ippal.core.platform import key as platform_key
+from ippal.core.platform import label as platform_label
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import Step, run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
-from ippal.report.records import DIGEST_KEY, JOB_RECORD, job_complete
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, job_complete
 
 logger = logging.getLogger(__name__)
 
@@ -101,14 +105,40 @@ def prepare_shared(
                         _link(job_root / path.relative_to(folder), path)
                 started = time.perf_counter()
                 step.run(params, folder)
-                write_json(marker, {"stage": step.stage, "seconds": round(time.perf_counter() - started, 1)})
+                write_json(
+                    marker,
+                    {
+                        "stage": step.stage,
+                        "seconds": round(time.perf_counter() - started, 1),
+                        PLATFORM_KEY: fingerprint(),
+                    },
+                )
                 log(f"[{step.stage}] computed in {folder}")
             else:
+                check_shared_platform(marker)
                 log(f"[{step.stage}] reused from {folder}")
         for path in _outputs(shared, step.stage):
             _link(path, job_root / path.relative_to(folder))
         done.append(step.stage)
     return done
+
+
+def check_shared_platform(marker: Path) -> None:
+    """Refuse a shared stage (its ``complete.json``) computed on another platform than this machine's: a
+    job linking a pre-training made elsewhere would record this machine for numbers it did not make. A
+    marker written before platforms were recorded names none and is taken as this machine's.
+
+    Raises:
+        DataError: the marker names another platform (both are named, and what to do).
+    """
+    made_on = read_json(marker).get(PLATFORM_KEY)
+    if made_on is not None and platform_key(made_on) != here():
+        raise DataError(
+            marker,
+            f"this shared stage was computed on {platform_label(made_on)}, this machine is "
+            f"{platform_label(fingerprint())}: its jobs would mix two platforms' numbers; give this machine "
+            "a sweep.shared_dir of its own (or delete the folder to compute it here)",
+        )
 
 
 def finished_job(params: DictConfig, job_root: Path) -> bool:
@@ -145,6 +175,17 @@ STEP_SECONDS = "steps.json"
 """Seconds of each step a job folder's attempts finished, written after every step: a resumed job keeps the
 steps of the attempt that was stopped, and its ``job.json`` their times."""
 
+STEP_PLATFORM = "platform.json"
+"""The platform (:func:`ippal.core.platform.fingerprint`) a job folder's attempts run on, written when an
+attempt starts: a stopped attempt is resumed only on the same platform."""
+
+
+def resumable_here(job_root: Path) -> bool:
+    """Whether the steps an earlier attempt finished in ``job_root`` were computed on this machine's platform
+    (or by an attempt that predates :data:`STEP_PLATFORM`, which is taken as this machine's)."""
+    path = job_root / STEP_PLATFORM
+    return not path.is_file() or platform_key(read_json(path)) == here()
+
 
 def steps_done_before(params: DictConfig, job_root: Path, todo: list[Step]) -> dict[str, float]:
     """The steps (but ``evaluate``) that an earlier, stopped attempt of the same job in ``job_root`` finished
@@ -159,6 +200,9 @@ def steps_done_before(params: DictConfig, job_root: Path, todo: list[Step]) -> d
 
     stored = job_root / "params.yaml"
     if not stored.is_file() or results_config(OmegaConf.load(stored)) != results_config(params):
+        return {}
+    if not resumable_here(job_root):
+        logger.info("%s: an earlier attempt ran on another platform (%s): none of it resumed", job_root, STEP_PLATFORM)
         return {}
     recorded = read_json(job_root / STEP_SECONDS) if (job_root / STEP_SECONDS).is_file() else {}
     layout = Layout(job_root)
@@ -202,6 +246,7 @@ def run_job(
     for stage in earlier:
         log(f"[{stage}] done by an earlier attempt of this job (its outputs are in place): not run again")
     (job_root / "params.yaml").write_text(OmegaConf.to_yaml(params, sort_keys=False))
+    write_json(job_root / STEP_PLATFORM, fingerprint())
     seconds: dict[str, float] = dict(earlier)
 
     def record_step(stage: str, took: float) -> None:
@@ -231,5 +276,6 @@ def run_job(
         record["resumed_after"] = list(earlier)  # steps an earlier attempt of this job finished
     record["threads"] = torch.get_num_threads()  # CPU results are bit-identical only for the same count
     record[DIGEST_KEY] = results_digest(params)
+    record[PLATFORM_KEY] = fingerprint()  # CPU results repeat only on the same kind of machine
     write_json(job_root / JOB_RECORD, record)
     return seconds

@@ -33,14 +33,17 @@ from omegaconf import DictConfig, OmegaConf
 from ippal.config.results import results_digest
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
-from ippal.report.records import DIGEST_KEY, JOB_RECORD, load_record
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, load_record
 
 logger = logging.getLogger(__name__)
 
 
-def find_recorded(params: DictConfig, records_root: Path) -> Path | None:
+def find_recorded(params: DictConfig, records_root: Path, platform: str | None = None) -> Path | None:
     """The first committed record ``records_root/<study>/jobs/*.json`` (sorted by path) whose results digest
-    is that of ``params``; None when there is none (or ``records_root`` does not exist)."""
+    is that of ``params`` and, where ``platform`` is given, whose platform has that
+    :func:`ippal.core.platform.key`; None when there is none (or ``records_root`` does not exist)."""
+    from ippal.core.platform import key
+
     digest = results_digest(params)
     for path in sorted(Path(records_root).glob("*/jobs/*.json")):
         try:
@@ -48,7 +51,9 @@ def find_recorded(params: DictConfig, records_root: Path) -> Path | None:
         except DataError:
             logger.warning("%s: not a readable record, passed over", path)
             continue
-        if isinstance(data, dict) and data.get(DIGEST_KEY) == digest:
+        if not isinstance(data, dict) or data.get(DIGEST_KEY) != digest:
+            continue
+        if platform is None or key(data.get(PLATFORM_KEY)) == platform:
             return path
     return None
 
@@ -87,6 +92,8 @@ def restore_job(record_path: Path, job_root: Path, params: DictConfig) -> None:
     }
     if data.get("threads") is not None:
         record["threads"] = data["threads"]
+    if data.get(PLATFORM_KEY) is not None:
+        record[PLATFORM_KEY] = data[PLATFORM_KEY]  # the record's machine made these numbers, not this one
     study = record_path.parent.parent.name
     reused_from = data.get("reused_from")
     if reused_from is None and study != job_root.parent.name:

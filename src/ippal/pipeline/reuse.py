@@ -25,7 +25,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import read_json, write_json
-from ippal.report.records import DIGEST_KEY, JOB_RECORD
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, platform_of_job
 
 logger = logging.getLogger(__name__)
 
@@ -63,10 +63,12 @@ def _quick_identity(params_file: Path) -> tuple | None:
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path) -> Path | None:
+def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path, platform: str | None = None) -> Path | None:
     """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
-    ``job_root``, whose results config equals ``params``; None when there is none."""
+    ``job_root``, whose results config equals ``params`` and, where ``platform`` is given, that was computed
+    on the platform of that :func:`ippal.core.platform.key`; None when there is none."""
     from ippal.config.results import results_config
+    from ippal.core.platform import key
     from ippal.pipeline.jobs import job_complete
 
     here = job_root.resolve()
@@ -78,6 +80,8 @@ def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path) -> Path
             continue
         quick = _quick_identity(folder / "params.yaml")
         if quick is not None and quick != identity:
+            continue
+        if platform is not None and key(platform_of_job(folder)) != platform:
             continue
         if results_config(OmegaConf.load(folder / "params.yaml")) == target:
             return folder
@@ -123,6 +127,8 @@ def copy_job(source: Path, job_root: Path, params: DictConfig) -> None:
 
     record = read_json(source / JOB_RECORD)
     record["reused_from"] = f"{source.parent.name}/{source.name}"
+    if (platform := platform_of_job(source)) is not None:
+        record[PLATFORM_KEY] = platform  # the source's machine made these numbers
     record[DIGEST_KEY] = results_digest(params)
     log_copy(params, job_root, record["reused_from"])
     write_json(job_root / JOB_RECORD, record)

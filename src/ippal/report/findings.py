@@ -169,14 +169,19 @@ def _comparable(value: Any) -> str:
     return repr(value)
 
 
-def pairs_of(records: Sequence[JobRecord], comparison: Comparison) -> list[tuple[JobRecord, JobRecord]]:
-    """(treatment, reference) jobs of the same seed and the same value of every factor the comparison does not
-    select on, sorted by seed."""
+def pairs_of(
+    records: Sequence[JobRecord], comparison: Comparison, same_platform: bool = True
+) -> list[tuple[JobRecord, JobRecord]]:
+    """(treatment, reference) jobs of the same seed, computed on the same platform
+    (:attr:`JobRecord.platform_key`: two platforms' jobs start from different pre-trained networks), with the
+    same value of every factor the comparison does not select on, sorted by seed. ``same_platform=False``:
+    regardless of platform (to name the jobs left unpaired)."""
     fixed = set(comparison.treatment) | set(comparison.reference)
 
     def key(record: JobRecord) -> tuple:
         values = dict(zip(FACTORS, record.factors(), strict=True))
-        return (record.seed, *(_comparable(values[k]) for k in FACTORS if k not in fixed))
+        platform = record.platform_key if same_platform else None
+        return (record.seed, platform, *(_comparable(values[k]) for k in FACTORS if k not in fixed))
 
     reference = {key(r): r for r in records if _matches(r, comparison.reference)}
     pairs = [(r, reference[key(r)]) for r in records if _matches(r, comparison.treatment) and key(r) in reference]
@@ -210,6 +215,8 @@ def compare(
         "auc_miou": paired_difference(*auc).to_dict(),
         "final_miou": paired_difference(*final).to_dict(),
     }
+    if apart := len(pairs_of(records, comparison, same_platform=False)) - len(pairs):
+        out["other_platform_pairs"] = apart  # same seed and factors, but computed on two platforms: not paired
     out["result"] = side_of(out["auc_miou"])
     if reach:
         per_seed = {t.seed: images_to_reach(*t.curve("miou"), r.curve("miou")[1][-1]) for t, r in pairs}
@@ -499,7 +506,7 @@ def markdown(data: Mapping[str, Any]) -> str:
                 span = r["common_range"]
                 cells = [
                     r["label"] + ("" if r["required"] else " (optional)"),
-                    str(r["auc_miou"]["n"]),
+                    str(r["auc_miou"]["n"]) + _unpaired_text(r.get("other_platform_pairs")),
                     _diff(r["auc_miou"]),
                     _diff(r["final_miou"]),
                     f"{span[0]:.0f}–{span[1]:.0f}" if span else "—",
@@ -518,6 +525,11 @@ def markdown(data: Mapping[str, Any]) -> str:
 
             lines += markdown_lines(world, data["labelling"][world])
     return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def _unpaired_text(count: int | None) -> str:
+    """`` (+2 of two platforms, not paired)`` for a comparison with such jobs; nothing otherwise."""
+    return f" (+{count} of two platforms, not paired)" if count else ""
 
 
 def write_findings(root: Path, out: Path | None = None) -> dict[str, Any]:

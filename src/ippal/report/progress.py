@@ -135,8 +135,9 @@ def jobs_at_once(multirun: dict[str, Any]) -> int:
     return n if n > 0 else max(1, (os.cpu_count() or 1) + 1 + n)
 
 
-def _copy_source(point: dict[str, str], study: Path) -> Path | None:
-    """The finished job the sweep would copy for grid ``point`` of ``study`` (see the module docstring)."""
+def _copy_source(point: dict[str, str], study: Path, platform: str | None) -> Path | None:
+    """The finished job the sweep would copy for grid ``point`` of ``study`` (see the module docstring), made
+    on the platform of key ``platform`` (None: any)."""
     from hydra import compose, initialize_config_dir
 
     from ippal.pipeline.reuse import find_finished
@@ -149,10 +150,13 @@ def _copy_source(point: dict[str, str], study: Path) -> Path | None:
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose("sweep", overrides=[f"{k}={v}" for k, v in point.items()])
     params = experiment_params(cfg)
-    found = find_finished(params, study.parent, study / "(not started)")
-    if found is None and cfg.sweep.get("records"):  # relative to where the sweep is started, as it resolves it
-        found = find_recorded(params, Path(cfg.sweep.records))
-    return found
+    for accepted in dict.fromkeys([platform, None] if cfg.sweep.other_platforms == "reuse" else [platform]):
+        found = find_finished(params, study.parent, study / "(not started)", accepted)
+        if found is None and cfg.sweep.get("records"):  # relative to where the sweep is started, as it does
+            found = find_recorded(params, Path(cfg.sweep.records), accepted)
+        if found is not None:
+            return found
+    return None
 
 
 def study_progress(study: Path, copies: bool = False) -> StudyProgress:
@@ -169,6 +173,11 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
     for overrides_file in study.glob("*/.hydra/overrides.yaml"):
         folders[_folder_key(_yaml(overrides_file) or [])] = overrides_file.parent.parent
     out = StudyProgress(study.name, to_copy=0 if copies else None, at_once=jobs_at_once(multirun))
+    from ippal.core.platform import here, key
+    from ippal.report.records import platform_of_job
+
+    # A job finished on another platform runs again unless the sweep reuses such results (sweep.other_platforms).
+    any_platform = (multirun.get("sweep") or {}).get("other_platforms") == "reuse"
     by_group: dict[tuple[str, str], list[float]] = {}
     waiting: list[tuple[str, str]] = []
     for point in grid(multirun):
@@ -178,7 +187,11 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
         group = (point.get("planner", ""), point.get("acquisition", ""))
         if is_excluded:
             out.excluded += 1
-        elif folder is not None and (folder / JOB_RECORD).is_file():
+        elif (
+            folder is not None
+            and (folder / JOB_RECORD).is_file()
+            and (any_platform or key(platform_of_job(folder)) == here())
+        ):
             out.finished += 1
             record = read_json(folder / JOB_RECORD)
             if record.get("reused_from"):
@@ -187,7 +200,7 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
                 seconds = float(sum(record["seconds"].values()))
                 out.seconds.append(seconds)
                 by_group.setdefault(group, []).append(seconds)
-        elif copies and out.to_copy is not None and _copy_source(point, study) is not None:
+        elif copies and out.to_copy is not None and _copy_source(point, study, here()) is not None:
             out.to_copy += 1
         else:
             out.unknown += is_excluded is None

@@ -20,7 +20,10 @@ never from the sweep folders, which stay on the machine that ran them. A record 
   ``python -m ippal.pipeline.restore``): :func:`ippal.config.results.results_digest` of the job's config, by
   which a sweep whose job folder is gone finds its finished results here (:mod:`ippal.pipeline.restore`);
 * ``threads`` (only where ``job.json`` recorded it): the job's torch intra-op threads. CPU results are
-  bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``.
+  bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``;
+* ``platform``: the machine that computed the job (:func:`ippal.core.platform.fingerprint`; a copy's or a
+  restored job's is its source's). Reports pair only jobs of one platform; records collected before
+  platforms were recorded hold :data:`ippal.core.platform.LEGACY` (``python -m ippal.pipeline.platforms``).
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 """
@@ -46,6 +49,9 @@ logger = logging.getLogger(__name__)
 
 JOB_RECORD = "job.json"
 """Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
+
+PLATFORM_KEY = "platform"
+"""The platform the job was computed on (:mod:`ippal.core.platform`) in ``job.json`` and in its record."""
 
 DIGEST_KEY = "results_digest"
 """The job's results digest (:func:`ippal.config.results.results_digest`) in ``job.json`` and in its record."""
@@ -108,6 +114,16 @@ class JobRecord:
     """:func:`ippal.config.results.results_digest` of the job's config (:data:`DIGEST_KEY`): a sweep whose
     job has this digest takes the record for its finished results (:mod:`ippal.pipeline.restore`); None in
     records collected before digests were recorded and not stamped since."""
+    platform: dict[str, Any] | None = None
+    """The machine the job was computed on (:func:`ippal.core.platform.fingerprint`); None where not
+    recorded (a job folder made before platforms were recorded and not stamped since)."""
+
+    @property
+    def platform_key(self) -> str | None:
+        """:func:`ippal.core.platform.key` of :attr:`platform`: two jobs pair only when theirs are equal."""
+        from ippal.core.platform import key
+
+        return key(self.platform)
 
     @property
     def seed(self) -> int:
@@ -149,6 +165,8 @@ class JobRecord:
             out["threads"] = self.threads
         if self.results_digest is not None:
             out[DIGEST_KEY] = self.results_digest
+        if self.platform is not None:
+            out[PLATFORM_KEY] = self.platform
         return out
 
 
@@ -192,7 +210,35 @@ def record_of(job_root: Path) -> JobRecord:
         record.get("reused_from"),
         _threads(record.get("threads"), job_root / JOB_RECORD),
         results_digest(params),
+        platform_of_job(job_root),
     )
+
+
+def platform_of_job(job_root: Path) -> dict[str, Any] | None:
+    """The platform a finished (or copied, or restored) job in ``job_root`` was computed on: its
+    ``job.json``'s, else, for a job restored before platforms were recorded, that of the record it was
+    restored from; None where neither says.
+
+    Raises:
+        DataError: ``job.json`` or the record it names holds a platform that is not a JSON object.
+    """
+    path = job_root / JOB_RECORD
+    record = read_json(path) if path.is_file() else {}
+    if record.get(PLATFORM_KEY) is not None:
+        return _platform(record[PLATFORM_KEY], path)
+    source = record.get("restored_from")
+    if source and Path(source).is_file():
+        return _platform(read_json(Path(source)).get(PLATFORM_KEY), Path(source))
+    return None
+
+
+def _platform(value: Any, path: Path) -> dict[str, Any] | None:
+    """A recorded platform (None where absent); anything but a JSON object with a ``cpu_model`` is a DataError."""
+    if value is None:
+        return None
+    if not isinstance(value, Mapping) or "cpu_model" not in value:
+        raise DataError(path, f"'{PLATFORM_KEY}' must be an object with cpu_model, isa, torch, ..., got {value!r}")
+    return dict(value)
 
 
 def _threads(value: Any, path: Path) -> int | None:
@@ -280,6 +326,7 @@ def load_record(path: Path) -> JobRecord:
         data.get("reused_from"),
         _threads(data.get("threads"), path),
         data.get(DIGEST_KEY),
+        _platform(data.get(PLATFORM_KEY), path),
     )
 
 

@@ -163,10 +163,12 @@ def summarise(
     for label, g in groups.items():
         g["config"] = configs[label]
         ref = _reference_of(label, configs, reference)
-        g["vs_reference"] = _versus(g, groups[ref], ref) if ref is not None and ref != label else None
+        mine = jobs_of[label]
+        paired_ref = ref is not None and ref != label
+        g["vs_reference"] = _versus(g, groups[ref], ref, mine, jobs_of[ref]) if paired_ref else None
         g["to_reach"] = _to_reach(jobs_of[label], groups[ref], ref, cost) if ref else None
         ctl = _control_of(label, configs, control)
-        g["vs_control"] = _versus(g, groups[ctl], ctl) if ctl is not None else None
+        g["vs_control"] = _versus(g, groups[ctl], ctl, mine, jobs_of[ctl]) if ctl is not None else None
     out = {
         "jobs": len(records),
         "seeds": sorted({r.seed for r in records}),
@@ -258,11 +260,19 @@ def _control_of(label: str, configs: dict[str, dict[str, Any]], control: str) ->
     return None
 
 
-def _versus(group: dict[str, Any], other: dict[str, Any], name: str) -> dict[str, Any]:
-    def per_seed(g: dict[str, Any], key: str) -> dict[int, float]:
-        return {int(s): v for s, v in g[key].items() if v is not None and math.isfinite(v)}
+def _versus(
+    group: dict[str, Any], other: dict[str, Any], name: str, jobs: list[JobRecord], other_jobs: list[JobRecord]
+) -> dict[str, Any]:
+    """The paired differences of ``group`` minus ``other`` over the seeds both computed on one platform
+    (``jobs`` / ``other_jobs``: their records); seeds whose two jobs ran on different platforms are left
+    out and listed under ``other_platform_seeds``."""
+    made_on = {r.seed: r.platform_key for r in other_jobs}
+    apart = sorted(r.seed for r in jobs if r.seed in made_on and made_on[r.seed] != r.platform_key)
 
-    return {
+    def per_seed(g: dict[str, Any], key: str) -> dict[int, float]:
+        return {int(s): v for s, v in g[key].items() if v is not None and math.isfinite(v) and int(s) not in apart}
+
+    out = {
         "group": name,
         "auc_miou": paired_difference(
             per_seed(group, "auc_miou_per_seed"), per_seed(other, "auc_miou_per_seed")
@@ -271,6 +281,9 @@ def _versus(group: dict[str, Any], other: dict[str, Any], name: str) -> dict[str
             per_seed(group, "final_miou_per_seed"), per_seed(other, "final_miou_per_seed")
         ).to_dict(),
     }
+    if apart:
+        out["other_platform_seeds"] = apart
+    return out
 
 
 def _to_reach(jobs: list[JobRecord], reference: dict[str, Any], name: str, cost: str = "images") -> dict[str, Any]:
@@ -327,7 +340,18 @@ def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
         "shared_total": float(sum(v for v in shared.values() if math.isfinite(v))) if shared else None,
         "shared_stages": len(shared),
         "threads": thread_counts(records),
+        "platforms": platform_counts(records),
     }
+
+
+def platform_counts(records: Sequence[JobRecord]) -> dict[str, int]:
+    """How many jobs were computed on each platform (:func:`ippal.core.platform.label` -> count, most first)."""
+    from ippal.core.platform import label
+
+    counts: dict[str, int] = defaultdict(int)
+    for r in records:
+        counts[label(r.platform)] += 1
+    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def thread_counts(records: Sequence[JobRecord]) -> dict[str, int]:
@@ -346,9 +370,12 @@ def _diff_text(versus: dict[str, Any] | None, key: str) -> str:
     if not versus:
         return "—"
     d = Interval(**{k: versus[key][k] for k in ("mean", "half", "std", "n")})
+    apart = versus.get("other_platform_seeds")
+    seeds = ", ".join(map(str, apart or []))
+    unpaired = f"; seed{'' if len(apart or []) == 1 else 's'} {seeds} not paired: other platforms" if apart else ""
     if d.n == 0:
-        return "no pairs"
-    return f"{d.mean:+.3f}" + (f" ± {d.half:.3f}" if math.isfinite(d.half) else "") + f" (n={d.n})"
+        return "no pairs" + (f" ({unpaired[2:]})" if unpaired else "")
+    return f"{d.mean:+.3f}" + (f" ± {d.half:.3f}" if math.isfinite(d.half) else "") + f" (n={d.n}{unpaired})"
 
 
 def _interval_text(data: dict[str, Any], unrecorded: bool = False) -> str:
@@ -466,6 +493,13 @@ def markdown(summary: dict[str, Any], title: str) -> str:
             if threads
             else ""
         )
+        platforms = sec.get("platforms") or {}
+        if platforms:
+            threads_text += (
+                " Computed on: "
+                + "; ".join(f"{k} ({v} job{'' if v == 1 else 's'})" for k, v in platforms.items())
+                + (" (jobs of different platforms are never paired)." if len(platforms) > 1 else ".")
+            )
         lines += [
             f"Time: {duration_text(sec['jobs_total'])} of job time in all ({sec['jobs_timed']} timed jobs, median "
             f"{duration_text(sec['job_median'])} per job{shared}).{reused}{threads_text}",
