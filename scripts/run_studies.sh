@@ -33,7 +33,7 @@
 # parallel sweep follows a serial pass with sweep.shared_only=true that computes its shared stages
 # (tile_dataset, pretrain) with every core.
 #
-# Platforms: a CPU result repeats only on the same kind of CPU (ippal.core.platform), and reports pair only
+# Platforms: a CPU result repeats only on the same kind of CPU (ippal.config.platform), and reports pair only
 # jobs of one platform. A row marked `reuse` is complete on one platform with nothing later pairing with
 # it at its seeds, so another machine restores it from its records (sweep.other_platforms=reuse); every
 # other row runs here what another platform made (the default, sweep.other_platforms=run), so that each
@@ -65,15 +65,15 @@ for item in "${queue[@]}"; do
     IFS=: read -r world preset name first launcher platforms <<<"$item"
     [[ -n "$only" && "$world" != "$only" ]] && continue
     args=()
-    # reuse: the row is complete on one platform and no later job pairs with it at its seeds, so on another
-    # machine its jobs are restored from their records; every other row runs here what another platform made.
-    [[ "$platforms" == reuse ]] && args+=("sweep.other_platforms=reuse")
     if [[ "$world" == synthetic ]]; then
-        [[ -n "$first" ]] && args+=("$first")
+        [[ -n "$first" ]] && args=("$first")
     else  # another world: seeds 0-2, in folders of their own
         name="${name}_${world}"
         args+=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
     fi
+    # reuse: the row is complete on one platform and no later job pairs with it at its seeds, so on another
+    # machine its jobs are restored from their records; every other row runs here what another platform made.
+    [[ "$platforms" == reuse ]] && args+=("sweep.other_platforms=reuse")
     if [[ "$launcher" == parallel && "$parallel" -gt 1 ]]; then
         # The shared stages first, one at a time with every core, so that parallel jobs never wait for
         # each other's pre-training (sweep.shared_only).

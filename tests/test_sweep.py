@@ -247,7 +247,7 @@ def test_results_of_another_platform_run_again_unless_reuse_is_asked(project_roo
     sweep.other_platforms=run the job is neither restored nor taken as finished, it runs here and records
     this machine; with reuse it is restored, keeping the record's platform. A shared stage computed on
     another platform is refused, naming it."""
-    from ippal.core.platform import LEGACY, here, key
+    from ippal.config.platform import LEGACY, here, key
     from ippal.report.records import collect
 
     records = tmp_path / "docs" / "studies"

@@ -147,7 +147,7 @@ class SweepSection:
     null: never."""
     other_platforms: Literal["run", "reuse"] = "run"
     """With ``resume``: what a job does whose finished results (its own folder, a copy's source, a record)
-    were computed on another platform than this machine's (:mod:`ippal.core.platform`: another CPU kind or
+    were computed on another platform than this machine's (:mod:`ippal.config.platform`: another CPU kind or
     torch; a folder or record that names none counts as another). ``run``: run it here, so that every job of
     a sweep pairs with the others (reports pair only jobs of one platform); ``reuse``: take those results
     (a finished study rebuilt on a new machine, or seeds that get no new job). A source made here is always

@@ -196,7 +196,7 @@ def _results_without_running(
     ``("finished", job_dir)`` its own finished folder, ``("copy", folder)`` a finished job of the same
     config elsewhere under the sweeps root (``sweep.reuse``), ``("record", path)`` a committed record
     with its results digest (``sweep.records``); None when it has to run."""
-    from ippal.core.platform import here, key
+    from ippal.config.platform import here, key
     from ippal.pipeline.jobs import finished_job
     from ippal.pipeline.restore import find_recorded
     from ippal.pipeline.reuse import find_finished
@@ -218,7 +218,7 @@ def _results_without_running(
 def _set_aside_other_platform(params: DictConfig, job_dir: Path, resume: bool) -> None:
     """Before a job runs in ``job_dir``: if the folder holds this config's finished results of another
     platform (``sweep.other_platforms=run``), say so and empty it, so that nothing of them is resumed."""
-    from ippal.core.platform import label
+    from ippal.config.platform import label
     from ippal.pipeline.jobs import finished_job
     from ippal.pipeline.reuse import clear_job_folder
     from ippal.report.records import platform_of_job

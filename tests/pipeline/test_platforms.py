@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from ippal.config.platform import LEGACY, here, key
 from ippal.core.errors import DataError
-from ippal.core.platform import LEGACY, here, key
 from ippal.pipeline.platforms import main, stamp_here, stamp_legacy
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from ippal.config.platform import LEGACY, fingerprint
 from ippal.core.errors import DataError
-from ippal.core.platform import LEGACY, fingerprint
 from ippal.report.progress import grid, jobs_at_once, main, study_progress
 
 MULTIRUN = {

@@ -266,7 +266,7 @@ def test_jobs_of_two_platforms_are_not_paired(tmp_path):
     """Seed 2's cmaes / bald_mc job made on another machine: its comparisons pair seeds 0 and 1 only (the
     difference of those two, by hand), name seed 2, and the report says which platforms made the jobs;
     the findings' pairing drops it too."""
-    from ippal.core.platform import LEGACY
+    from ippal.config.platform import LEGACY
     from ippal.report.findings import Comparison, compare
 
     folder = tmp_path / "study_small"

@@ -77,10 +77,6 @@ def set_levels(level: int | str | None = None) -> int:
     """Set the ``ippal`` loggers' level (see :func:`resolve_level`) and quiet noisy libraries; the level."""
     resolved = resolve_level(level)
     logging.getLogger("ippal").setLevel(resolved)
-    if getattr(sys.modules.get("__main__"), "__spec__", None) and sys.modules["__main__"].__spec__.name.startswith(
-        "ippal."
-    ):
-        logging.getLogger("__main__").setLevel(resolved)  # `python -m ippal.x`: its module logs as __main__
     os.environ.setdefault("MLFLOW_LOGGING_LEVEL", "WARNING")  # MLflow re-sets its level on import
     for name in NOISY_LOGGERS:
         logging.getLogger(name).setLevel(logging.WARNING)

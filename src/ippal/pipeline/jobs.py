@@ -24,12 +24,12 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from ippal.config.platform import fingerprint, here
+from ippal.config.platform import key as platform_key
+from ippal.config.platform import label as platform_label
 from ippal.config.results import results_config, results_digest, set_aside_earlier_behaviour
 from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json, write_json
-from ippal.core.platform import fingerprint, here
-from ippal.core.platform import key as platform_key
-from ippal.core.platform import label as platform_label
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import Step, run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
@@ -176,7 +176,7 @@ STEP_SECONDS = "steps.json"
 steps of the attempt that was stopped, and its ``job.json`` their times."""
 
 STEP_PLATFORM = "platform.json"
-"""The platform (:func:`ippal.core.platform.fingerprint`) a job folder's attempts run on, written when an
+"""The platform (:func:`ippal.config.platform.fingerprint`) a job folder's attempts run on, written when an
 attempt starts: a stopped attempt is resumed only on the same platform."""
 
 

@@ -1,9 +1,9 @@
-"""Giving platforms (:mod:`ippal.core.platform`) to the records and job folders made before they were recorded.
+"""Giving platforms (:mod:`ippal.config.platform`) to the records and job folders made before they were recorded.
 
 ``python -m ippal.pipeline.platforms show`` prints this machine's platform and its key.
 
 ``python -m ippal.pipeline.platforms legacy docs/studies`` gives every committed record that names no
-platform :data:`ippal.core.platform.LEGACY` (the machine of the sessions before platforms were recorded),
+platform :data:`ippal.config.platform.LEGACY` (the machine of the sessions before platforms were recorded),
 after checking what that claim rests on: among those records, the jobs of one world and pre-training
 (``dataset``, ``pretrain.enabled``, ``pretrain.seed``) have the same iteration-0 test metrics, so they start
 from one pre-trained network; a group that disagrees is an error, and nothing is written.
@@ -25,12 +25,12 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from ippal.config.platform import LEGACY, fingerprint, here, label
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
-from ippal.core.platform import LEGACY, fingerprint, here, label
 from ippal.report.records import JOB_RECORD, PLATFORM_KEY
 
-logger = logging.getLogger(__name__)
+logger = logging.getLogger("ippal.pipeline.platforms")  # its name under `python -m` too (else __main__: unset level)
 
 PRETRAIN_IDENTITY = ("dataset", "pretrain.enabled", "pretrain.seed")
 """The record factors that fix a job's pre-trained network (its iteration-0 model) in the study presets."""

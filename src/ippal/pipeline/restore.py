@@ -35,14 +35,14 @@ from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
 from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, load_record
 
-logger = logging.getLogger(__name__)
+logger = logging.getLogger("ippal.pipeline.restore")  # its name under `python -m` too (else __main__: unset level)
 
 
 def find_recorded(params: DictConfig, records_root: Path, platform: str | None = None) -> Path | None:
     """The first committed record ``records_root/<study>/jobs/*.json`` (sorted by path) whose results digest
     is that of ``params`` and, where ``platform`` is given, whose platform has that
-    :func:`ippal.core.platform.key`; None when there is none (or ``records_root`` does not exist)."""
-    from ippal.core.platform import key
+    :func:`ippal.config.platform.key`; None when there is none (or ``records_root`` does not exist)."""
+    from ippal.config.platform import key
 
     digest = results_digest(params)
     for path in sorted(Path(records_root).glob("*/jobs/*.json")):

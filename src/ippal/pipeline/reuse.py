@@ -66,9 +66,9 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path, platform: str | None = None) -> Path | None:
     """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
     ``job_root``, whose results config equals ``params`` and, where ``platform`` is given, that was computed
-    on the platform of that :func:`ippal.core.platform.key`; None when there is none."""
+    on the platform of that :func:`ippal.config.platform.key`; None when there is none."""
+    from ippal.config.platform import key
     from ippal.config.results import results_config
-    from ippal.core.platform import key
     from ippal.pipeline.jobs import job_complete
 
     here = job_root.resolve()

@@ -173,7 +173,7 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
     for overrides_file in study.glob("*/.hydra/overrides.yaml"):
         folders[_folder_key(_yaml(overrides_file) or [])] = overrides_file.parent.parent
     out = StudyProgress(study.name, to_copy=0 if copies else None, at_once=jobs_at_once(multirun))
-    from ippal.core.platform import here, key
+    from ippal.config.platform import here, key
     from ippal.report.records import platform_of_job
 
     # A job finished on another platform runs again unless the sweep reuses such results (sweep.other_platforms).

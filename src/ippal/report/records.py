@@ -21,9 +21,9 @@ never from the sweep folders, which stay on the machine that ran them. A record 
   which a sweep whose job folder is gone finds its finished results here (:mod:`ippal.pipeline.restore`);
 * ``threads`` (only where ``job.json`` recorded it): the job's torch intra-op threads. CPU results are
   bit-identical only at the same count, so a job reproduces at its recorded ``OMP_NUM_THREADS``;
-* ``platform``: the machine that computed the job (:func:`ippal.core.platform.fingerprint`; a copy's or a
+* ``platform``: the machine that computed the job (:func:`ippal.config.platform.fingerprint`; a copy's or a
   restored job's is its source's). Reports pair only jobs of one platform; records collected before
-  platforms were recorded hold :data:`ippal.core.platform.LEGACY` (``python -m ippal.pipeline.platforms``).
+  platforms were recorded hold :data:`ippal.config.platform.LEGACY` (``python -m ippal.pipeline.platforms``).
 
     python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 """
@@ -51,7 +51,7 @@ JOB_RECORD = "job.json"
 """Written into a job folder last, after its results and its MLflow parent run's FINISHED status."""
 
 PLATFORM_KEY = "platform"
-"""The platform the job was computed on (:mod:`ippal.core.platform`) in ``job.json`` and in its record."""
+"""The platform the job was computed on (:mod:`ippal.config.platform`) in ``job.json`` and in its record."""
 
 DIGEST_KEY = "results_digest"
 """The job's results digest (:func:`ippal.config.results.results_digest`) in ``job.json`` and in its record."""
@@ -115,13 +115,13 @@ class JobRecord:
     job has this digest takes the record for its finished results (:mod:`ippal.pipeline.restore`); None in
     records collected before digests were recorded and not stamped since."""
     platform: dict[str, Any] | None = None
-    """The machine the job was computed on (:func:`ippal.core.platform.fingerprint`); None where not
+    """The machine the job was computed on (:func:`ippal.config.platform.fingerprint`); None where not
     recorded (a job folder made before platforms were recorded and not stamped since)."""
 
     @property
     def platform_key(self) -> str | None:
-        """:func:`ippal.core.platform.key` of :attr:`platform`: two jobs pair only when theirs are equal."""
-        from ippal.core.platform import key
+        """:func:`ippal.config.platform.key` of :attr:`platform`: two jobs pair only when theirs are equal."""
+        from ippal.config.platform import key
 
         return key(self.platform)
 

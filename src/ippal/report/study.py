@@ -345,8 +345,8 @@ def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:
 
 
 def platform_counts(records: Sequence[JobRecord]) -> dict[str, int]:
-    """How many jobs were computed on each platform (:func:`ippal.core.platform.label` -> count, most first)."""
-    from ippal.core.platform import label
+    """How many jobs were computed on each platform (:func:`ippal.config.platform.label` -> count, most first)."""
+    from ippal.config.platform import label
 
     counts: dict[str, int] = defaultdict(int)
     for r in records:

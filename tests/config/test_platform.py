@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ippal.core import platform
+from ippal.config import platform
 
 CPUINFO = """processor\t: 0
 vendor_id\t: AuthenticAMD
