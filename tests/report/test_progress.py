@@ -73,6 +73,20 @@ def test_states_and_the_time_left_per_group(tmp_path, caplog):
     assert study_progress(study).seconds_left == pytest.approx((2 * 600 + 2 * 300 + 2 * 450) / 2)
 
 
+def test_a_folder_last_visited_by_the_shared_stage_pass_is_still_its_grid_point(tmp_path):
+    """run_studies.sh's shared-stage pass rewrites every job folder's overrides.yaml with
+    sweep.shared_only=True; until the sweep reaches the job again, the folder (finished or not) is found."""
+    study = tmp_path / "sweeps" / "study_x"
+    study.mkdir(parents=True)
+    (study / "multirun.yaml").write_text(yaml.safe_dump(MULTIRUN))
+    points = grid(MULTIRUN)
+    folder = job(study, 0, points[0], seconds=600)
+    overrides = folder / ".hydra" / "overrides.yaml"
+    overrides.write_text(yaml.safe_dump([*yaml.safe_load(overrides.read_text()), "sweep.shared_only=True"]))
+    progress = study_progress(study)
+    assert (progress.finished, progress.seconds) == (1, [600.0])
+
+
 def test_a_job_finished_on_another_platform_waits_unless_the_sweep_reuses_it(tmp_path):
     """sweep.other_platforms=run (the default) runs it here again, so it is counted as unfinished; reuse
     takes it."""

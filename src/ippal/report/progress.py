@@ -87,10 +87,17 @@ def _yaml(path: Path) -> Any:
         raise DataError(path, f"not valid YAML: {exc}") from None
 
 
+PASS_KEYS = ("sweep.shared_only",)
+"""Overrides of a pass over the grid that do not make another job: the shared-stage pass that
+``scripts/run_studies.sh`` runs before a parallel sweep writes ``sweep.shared_only=True`` into the
+overrides.yaml of every job folder, which keeps it until the sweep itself reaches that job."""
+
+
 def _folder_key(overrides: Sequence[str]) -> frozenset[str]:
     """The overrides as a set of ``key=value`` with each value in one spelling (its YAML value as JSON): Hydra's
-    sweeper parses the grid's ``false,true`` and writes ``False`` / ``True`` into a job's overrides.yaml."""
-    return frozenset(_canonical(str(o)) for o in overrides)
+    sweeper parses the grid's ``false,true`` and writes ``False`` / ``True`` into a job's overrides.yaml.
+    :data:`PASS_KEYS` are left out."""
+    return frozenset(_canonical(str(o)) for o in overrides if str(o).partition("=")[0].lstrip("+") not in PASS_KEYS)
 
 
 def _canonical(override: str) -> str:
