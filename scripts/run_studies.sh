@@ -24,14 +24,16 @@
 # time with every core (Hydra's basic launcher). On the 2-core machine two 1-thread jobs trained a median
 # 1.28x as many images per second as one 2-thread job (docs/benchmarks.md, "Parallel study jobs"). A CPU
 # result repeats bit for bit only at its thread count (job.json and the records keep it), and comparisons
-# pair jobs of the same seed, so every job of one seed that a comparison pairs runs with one launcher: the
-# synthetic world's seeds 0-2 of the planner and acquisition studies pair with (and copy) the planner
-# study's part 1, which ran one job at a time, and stay serial; seeds 3-4 of the acquisition grid and of
-# the planner study are new on both sides and run in parallel, as do the mapping and robustness studies
-# (seeds 3-5 on the synthetic world, for this reason: they copy the planner study's seeds 3-4), the
-# labelling study (its jobs are its own) and every study on dubai (they share jobs only with each other). Each
-# parallel sweep follows a serial pass with sweep.shared_only=true that computes its shared stages
-# (tile_dataset, pretrain) with every core.
+# pair jobs of the same seed, so every job of one seed that a comparison pairs runs with one launcher. The
+# synthetic world's seeds 0-2 of the planner study's part 1 and of the acquisition grid ran one job at a
+# time on the Xeon and keep that launcher (they are only restored now); every other row runs two at a
+# time: the planner study's seeds 0-2 (part 2 with part 1 run again beside it: on another platform part 1
+# cannot be restored, see Platforms), seeds 3-4 of the acquisition grid and of the planner study, the
+# mapping and robustness studies (seeds 3-5 on the synthetic world: they copy the planner study's seeds
+# 3-4), the labelling study and every study on dubai. (Were the Xeon's records ever matched by a machine
+# again, ippal.config.platform.LEGACY, the planner study's seeds 0-2 would pair with part 1's serial
+# jobs and should go back to serial.) Each parallel sweep follows a serial pass with
+# sweep.shared_only=true that computes its shared stages (tile_dataset, pretrain) with every core.
 #
 # Platforms: a CPU result repeats only on the same kind of CPU (ippal.config.platform), and reports pair only
 # jobs of one platform. A row marked `reuse` is complete on one platform with nothing later pairing with
@@ -54,7 +56,7 @@ queue=(  # world:preset:study:override:launcher[:reuse] (dubai: seeds 0-2 in <st
     synthetic:study_labelling:study_labelling::parallel
     dubai:study_labelling:study_labelling::parallel
     synthetic:study_acquisition:study_acquisition:seed=3,4:parallel
-    synthetic:study_planners:study_planners:seed=0,1,2:serial
+    synthetic:study_planners:study_planners:seed=0,1,2:parallel
     synthetic:study_planners:study_planners:seed=3,4:parallel
     synthetic:study_mapping:study_mapping:seed=3,4,5:parallel
     dubai:study_planners:study_planners::parallel

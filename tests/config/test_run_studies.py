@@ -78,12 +78,13 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
             assert f"sweep.name={name}_dubai" in line and "seed=0,1,2" in line
 
 
-def test_studies_that_copy_serial_jobs_stay_serial_and_the_others_run_two_at_a_time(tmp_path):
+def test_rows_finished_one_at_a_time_keep_their_launcher_and_the_others_run_two_at_a_time(tmp_path):
     run = sweeps(queue(tmp_path).stdout)
     for line in run:  # jobs of one seed that a comparison pairs run with one launcher
-        # the synthetic seeds 0-2 pair with the planner study's part 1, which ran one job at a time
-        pairs_with_part_1 = bool(seeds_of(line) & {0, 1, 2})
-        serial = "dataset=dubai" not in line and "study_labelling" not in line and pairs_with_part_1
+        # the synthetic seeds 0-2 of the planner study's part 1 and the acquisition grid ran one at a time
+        # (and are only restored); the planner study's seeds 0-2 run part 1 again beside part 2
+        finished_serial = line.startswith(("experiment=study_planners_core", "experiment=study_acquisition"))
+        serial = "dataset=dubai" not in line and finished_serial and bool(seeds_of(line) & {0, 1, 2})
         assert (JOBLIB not in line) == serial, line
         if not serial:
             assert "hydra.launcher.n_jobs=2" in line

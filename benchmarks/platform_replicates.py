@@ -1,0 +1,181 @@
+"""How far apart are two platforms' results of one config? The committed records that ran twice.
+
+A CPU result repeats bit for bit only on one kind of CPU (:mod:`ippal.config.platform`): on another, the
+same config pre-trains another network and the whole chain drifts. Where a study ran a job again on a new
+machine instead of copying the record of another (``sweep.other_platforms=run``), the committed records
+hold the same config (its results digest) made on two platforms. This pairs every such record and prints
+per pair the iteration-0 test mIoU (the pre-trained network), the final test mIoU and the AUC (mean mIoU
+level, the study report's: over the labelled-image range both jobs measured), then over the pairs the
+mean and 95 % t-interval of the difference (new platform minus old) and of its absolute value, and, to
+read them against, the spread over seeds of the same configs on the old platform (the standard deviation
+of each config's AUC over its seeds, averaged). A difference between platforms of the size of the seed
+spread says the platform is one more draw of the network, not a bias.
+
+Everything is read from the committed records (``docs/studies/*/jobs/*.json``); nothing runs.
+
+Usage: python benchmarks/platform_replicates.py [--records docs/studies] [--json FILE]
+Results: docs/benchmarks/platform_replicates.json, docs/sweeps.md (platforms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import statistics
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from ippal.config.platform import label
+from ippal.report.curves import mean_level
+from ippal.report.records import FACTORS, JobRecord, load_record
+from ippal.report.stats import t_interval
+
+logger = logging.getLogger("benchmarks.platform_replicates")
+
+
+def records_by_digest(root: Path) -> dict[str, list[tuple[str, JobRecord]]]:
+    """Every record under ``root/<study>/jobs/`` with a results digest, as (study, record) per digest."""
+    out: dict[str, list[tuple[str, JobRecord]]] = defaultdict(list)
+    for path in sorted(Path(root).glob("*/jobs/*.json")):
+        record = load_record(path)
+        if record.results_digest and record.platform is not None:
+            out[record.results_digest].append((path.parent.parent.name, record))
+    return out
+
+
+def _auc(record: JobRecord, lo: float, hi: float) -> float:
+    return mean_level(*record.curve("miou"), lo, hi)
+
+
+def replicates(root: Path) -> list[dict]:
+    """One row per config made on two platforms: the old platform's record (the one of the key most records
+    hold) against the other's; a config with several records on one platform takes the first (copies of one
+    job carry the same numbers)."""
+    by_digest = records_by_digest(root)
+    counts: dict[str, int] = defaultdict(int)
+    for entries in by_digest.values():
+        for _, record in entries:
+            counts[str(record.platform_key)] += 1
+    rows = []
+    for digest, entries in sorted(by_digest.items()):
+        first: dict[str, tuple[str, JobRecord]] = {}
+        for study, record in entries:
+            first.setdefault(str(record.platform_key), (study, record))
+        if len(first) < 2:
+            continue
+        (old_study, old), (new_study, new) = sorted(first.values(), key=lambda e: -counts[str(e[1].platform_key)])[:2]
+        lo = max(old.curve("miou")[0][0], new.curve("miou")[0][0])
+        hi = min(old.curve("miou")[0][-1], new.curve("miou")[0][-1])
+        rows.append(
+            {
+                "job": new.name.split("-", 1)[1] if new.name.split("-", 1)[0].isdigit() else new.name,
+                "config": {k: new.config.get(k) for k in ("planner", "acquisition", "dataset", "seed")},
+                "digest": digest,
+                "studies": [old_study, new_study],
+                "platforms": [label(old.platform), label(new.platform)],
+                "start_miou": [old.rows[0]["miou"], new.rows[0]["miou"]],
+                "final_miou": [old.curve("miou")[1][-1], new.curve("miou")[1][-1]],
+                "final_images": [old.rows[-1]["labelled_images"], new.rows[-1]["labelled_images"]],
+                "auc_range": [lo, hi],
+                "auc_miou": [_auc(old, lo, hi), _auc(new, lo, hi)],
+            }
+        )
+    return rows
+
+
+def seed_spread(root: Path, platform: str, worlds: set[str]) -> dict[str, float]:
+    """Over the configs (all factors but the seed) of ``worlds`` with >= 2 seeds on ``platform`` (a label): the mean of
+    their per-config standard deviations (ddof = 1) of final mIoU and of AUC (over the range all of that
+    config's jobs measured), and how many configs."""
+    groups: dict[tuple, list[JobRecord]] = defaultdict(list)
+    for path in sorted(Path(root).glob("*/jobs/*.json")):
+        record = load_record(path)
+        if label(record.platform) == platform and record.results_digest and record.config.get("dataset") in worlds:
+            tied = record.config.get("pretrain.seed") == record.seed  # the presets tie the two: not a factor
+            factors = tuple(
+                v for k, v in zip(FACTORS, record.factors(), strict=True) if not (tied and k == "pretrain.seed")
+            )
+            groups[(path.parent.parent.name, factors)].append(record)
+    finals, aucs = [], []
+    for jobs in groups.values():
+        if len({j.seed for j in jobs}) < 2:
+            continue
+        lo = max(j.curve("miou")[0][0] for j in jobs)
+        hi = min(j.curve("miou")[0][-1] for j in jobs)
+        finals.append(statistics.stdev(j.curve("miou")[1][-1] for j in jobs))
+        aucs.append(statistics.stdev(_auc(j, lo, hi) for j in jobs))
+    return {
+        "configs": len(finals),
+        "final_miou_sd": statistics.fmean(finals) if finals else math.nan,
+        "auc_miou_sd": statistics.fmean(aucs) if aucs else math.nan,
+    }
+
+
+def summary(rows: list[dict], root: Path) -> dict:
+    """Mean and 95 % interval of the new-minus-old differences and of their absolute values."""
+    out: dict = {"pairs": len(rows)}
+    for key in ("start_miou", "final_miou", "auc_miou"):
+        diffs = [r[key][1] - r[key][0] for r in rows]
+        out[key] = {
+            "difference": t_interval(diffs).to_dict(),
+            "absolute": t_interval([abs(d) for d in diffs]).to_dict(),
+        }
+    if rows:
+        worlds = {r["config"]["dataset"] for r in rows}
+        out["old_platform_seed_spread"] = {
+            "worlds": sorted(worlds),
+            **seed_spread(root, rows[0]["platforms"][0], worlds),
+        }
+    return out
+
+
+def markdown(rows: list[dict], stats: dict) -> str:
+    lines = [
+        "| job | iteration 0 (old → new) | final mIoU (old → new) | AUC mIoU (old → new) | Δ final | Δ AUC |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        s, f, a = r["start_miou"], r["final_miou"], r["auc_miou"]
+        lines.append(
+            f"| {r['job']} | {s[0]:.4f} → {s[1]:.4f} | {f[0]:.4f} → {f[1]:.4f} | {a[0]:.4f} → {a[1]:.4f} | "
+            f"{f[1] - f[0]:+.4f} | {a[1] - a[0]:+.4f} |"
+        )
+    lines.append("")
+    if rows:
+        lines.append(f"Old: {rows[0]['platforms'][0]}; new: {rows[0]['platforms'][1]}.")
+    for key, name in (("final_miou", "final mIoU"), ("auc_miou", "AUC mIoU")):
+        d, a = stats[key]["difference"], stats[key]["absolute"]
+        lines.append(
+            f"- {name}: new − old {d['mean']:+.4f} [{d['ci95'][0]:+.4f}, {d['ci95'][1]:+.4f}], "
+            f"|new − old| {a['mean']:.4f} (n = {d['n']})"
+        )
+    spread = stats.get("old_platform_seed_spread")
+    if spread:
+        lines.append(
+            f"- seed spread on the old platform ({', '.join(spread['worlds'])}: {spread['configs']} configs with >= 2 "
+            "seeds): SD of final mIoU "
+            f"{spread['final_miou_sd']:.4f}, of AUC {spread['auc_miou_sd']:.4f}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--records", type=Path, default=Path("docs/studies"))
+    parser.add_argument("--json", type=Path, default=None, help="also write the rows and statistics here")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    rows = replicates(args.records)
+    stats = summary(rows, args.records)
+    logger.info("%s", markdown(rows, stats))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"rows": rows, "summary": stats}, indent=2, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
