@@ -57,3 +57,27 @@ def test_nothing_is_resumed_from_another_config_or_without_resume(tmp_path):
     (folder / "params.yaml").write_text(jobs.OmegaConf.to_yaml(other))
     (folder / "data" / "world").mkdir(parents=True)  # whatever the other config's attempt left
     assert jobs.steps_done_before(params, folder, todo) == {}
+
+
+def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(tmp_path):
+    """A stopped attempt made on another machine (its platform.json): none of its steps count, its outputs
+    are removed before this attempt runs (so that stopping this one in turn cannot resume them), and the
+    job's platform is this machine's."""
+    from ippal.config.platform import LEGACY, here, key
+
+    params = compose_params(TINY_JOB)
+    folder = tmp_path / "job"
+    jobs.run_job(params, folder, log=lambda _: None)
+    todo = list(steps(params))
+    assert key(json.loads((folder / jobs.STEP_PLATFORM).read_text())) == here()
+    assert len(jobs.steps_done_before(params, folder, todo)) == len(todo) - 1, "every step but evaluate"
+    (folder / "job.json").unlink()
+    (folder / jobs.STEP_PLATFORM).write_text(json.dumps(LEGACY))
+    assert jobs.steps_done_before(params, folder, todo) == {}
+    marker = folder / "data" / "missions" / "left-by-the-other-machine"
+    marker.write_text("")
+    lines: list[str] = []
+    jobs.run_job(params, folder, log=lines.append)
+    assert any("an earlier attempt ran on another platform" in line for line in lines)
+    assert not any("done by an earlier attempt" in line for line in lines) and not marker.exists()
+    assert key(json.loads((folder / "job.json").read_text())["platform"]) == here()

@@ -239,6 +239,13 @@ def run_job(
     from ippal.tracking.runs import end_experiment
 
     job_root.mkdir(parents=True, exist_ok=True)
+    if not resumable_here(job_root):
+        # An attempt on another platform: none of its outputs may count as a finished step, now or after
+        # this attempt is stopped in turn (its platform.json will say this machine).
+        from ippal.pipeline.reuse import clear_job_folder
+
+        log(f"{job_root.name}: an earlier attempt ran on another platform: its outputs are removed, every step runs")
+        clear_job_folder(job_root)
     todo = list(steps(params))
     earlier = steps_done_before(params, job_root, todo) if resume else {}
     if shared_root is not None:  # the shared stages are linked (or computed) by prepare_shared
