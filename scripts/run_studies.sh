@@ -36,21 +36,21 @@
 # sweep.shared_only=true that computes its shared stages (tile_dataset, pretrain) with every core.
 #
 # Platforms: a CPU result repeats only on the same kind of CPU (ippal.config.platform), and reports pair only
-# jobs of one platform. A row marked `reuse` is complete on one platform with nothing later pairing with
-# it at its seeds, so another machine restores it from its records (sweep.other_platforms=reuse); every
-# other row runs here what another platform made (the default, sweep.other_platforms=run), so that each
-# seed of a study is computed on one platform. A row that a later row extends at the same seeds (the
-# planner and labelling studies' part 1) is restored here and run again by that later row.
+# jobs of one platform. Each sweep decides per seed (sweep.other_platforms=seed, ippal.pipeline.platform_plan):
+# a seed all of whose jobs have results of one platform takes them (a finished row is only restored, on any
+# machine); a seed with a job to run runs here whatever another platform made (a row that a later row
+# extends at the same seeds, the planner and labelling studies' part 1, is restored here and run again by
+# that later row).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
 parallel="${IPPAL_STUDY_JOBS:-2}"
 [[ "$parallel" =~ ^[1-9][0-9]*$ ]] || { echo "IPPAL_STUDY_JOBS=$parallel: expected a whole number >= 1" >&2; exit 2; }
-queue=(  # world:preset:study:override:launcher[:reuse] (dubai: seeds 0-2 in <study>_dubai)
-    synthetic:study_planners_core:study_planners::serial:reuse
-    synthetic:study_acquisition:study_acquisition:seed=0,1,2:serial:reuse
-    synthetic:study_labelling_core:study_labelling::parallel:reuse
-    dubai:study_planners_core:study_planners::parallel:reuse
+queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dubai)
+    synthetic:study_planners_core:study_planners::serial
+    synthetic:study_acquisition:study_acquisition:seed=0,1,2:serial
+    synthetic:study_labelling_core:study_labelling::parallel
+    dubai:study_planners_core:study_planners::parallel
     dubai:study_acquisition:study_acquisition::parallel
     dubai:study_labelling_core:study_labelling::parallel
     synthetic:study_labelling:study_labelling::parallel
@@ -64,18 +64,15 @@ queue=(  # world:preset:study:override:launcher[:reuse] (dubai: seeds 0-2 in <st
     synthetic:study_robustness:study_robustness:seed=3,4,5:parallel
 )
 for item in "${queue[@]}"; do
-    IFS=: read -r world preset name first launcher platforms <<<"$item"
+    IFS=: read -r world preset name first launcher <<<"$item"
     [[ -n "$only" && "$world" != "$only" ]] && continue
     args=()
     if [[ "$world" == synthetic ]]; then
         [[ -n "$first" ]] && args=("$first")
     else  # another world: seeds 0-2, in folders of their own
         name="${name}_${world}"
-        args+=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
+        args=("dataset=$world" "seed=0,1,2" "sweep.name=$name")
     fi
-    # reuse: the row is complete on one platform and no later job pairs with it at its seeds, so on another
-    # machine its jobs are restored from their records; every other row runs here what another platform made.
-    [[ "$platforms" == reuse ]] && args+=("sweep.other_platforms=reuse")
     if [[ "$launcher" == parallel && "$parallel" -gt 1 ]]; then
         # The shared stages first, one at a time with every core, so that parallel jobs never wait for
         # each other's pre-training (sweep.shared_only).

@@ -242,32 +242,49 @@ def test_a_job_whose_folder_is_gone_is_restored_from_its_committed_record(projec
     assert returned == original, "the record survives the round trip"
 
 
-def test_results_of_another_platform_run_again_unless_reuse_is_asked(project_root, parallel_sweep, tmp_path):
-    """A job's record made on another machine (its platform changed): with the default
-    sweep.other_platforms=run the job is neither restored nor taken as finished, it runs here and records
-    this machine; with reuse it is restored, keeping the record's platform. A shared stage computed on
-    another platform is refused, naming it."""
+def test_each_seed_takes_one_platforms_results_or_runs_here(project_root, parallel_sweep, tmp_path):
+    """The pair's records of seed 1, one of them made on another machine (its platform changed): with the
+    default sweep.other_platforms=seed the seed runs here (the other machine's job is not restored, the
+    other is), and once both are the other machine's the seed takes them; with run a job of another
+    platform runs here (and records this machine), with reuse it is restored keeping its platform. A shared
+    stage computed on another platform is refused, naming it."""
     from ippal.config.platform import LEGACY, here, key
+    from ippal.pipeline.platform_plan import PLAN
     from ippal.report.records import collect
 
     records = tmp_path / "docs" / "studies"
     collect(parallel_sweep / "sweeps" / "pair", records / "pair")
-    (record,) = (records / "pair" / "jobs").glob("coverage-*-s1-*.json")
-    data = json.loads(record.read_text())
-    assert key(data["platform"]) == here(), "a job run here records this machine"
-    data["platform"] = LEGACY
-    record.write_text(json.dumps(data))
-    fresh, args = tmp_path / "machine", ("planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
+
+    def move(pattern: str) -> None:
+        (record,) = (records / "pair" / "jobs").glob(pattern)
+        data = json.loads(record.read_text())
+        assert key(data["platform"]) == here(), "a job run here records this machine"
+        record.write_text(json.dumps({**data, "platform": LEGACY}))
+
+    move("coverage-*-s1-*.json")
+    fresh = tmp_path / "machine"
     fresh.mkdir()
-    warm = sweep(project_root, fresh, *args, "sweep.shared_only=true")
-    assert warm.returncode == 0 and "its shared stages are ready" in warm.stderr, warm.stderr[-3000:]
+    both = ("planner=coverage,global_random", "seed=1", "sweep.name=pair", f"sweep.records={records}")
+    mixed = sweep(project_root, fresh, *both, "sweep.shared_only=true")
+    assert mixed.returncode == 0, mixed.stderr[-3000:]
+    assert "seed 1: runs here (1 of its 2 jobs have no results made on this machine" in mixed.stdout, mixed.stdout
+    assert json.loads((fresh / "sweeps" / "pair" / PLAN).read_text())["seeds"] == {"1": here()}
+    assert "job 0-coverage-bald_mc-synthetic-s1: its shared stages are ready" in mixed.stderr, mixed.stderr[-3000:]
+    assert "job 1-global_random-bald_mc-synthetic-s1: it will be restored" in mixed.stderr
+    move("global_random-*-s1-*.json")
+    legacy = sweep(project_root, fresh, *both, "sweep.shared_only=true")
+    assert "seed 1: every job has results made on Intel Xeon" in legacy.stdout, legacy.stdout[-3000:]
+    assert json.loads((fresh / "sweeps" / "pair" / PLAN).read_text())["seeds"] == {"1": key(LEGACY)}
+    assert legacy.stderr.count("it will be restored from the committed record") == 2
+
+    args = ("planner=coverage", "seed=1", "sweep.name=pair", f"sweep.records={records}")
     restored = sweep(project_root, fresh, *args, "sweep.other_platforms=reuse")
     assert "restored, not run again" in restored.stderr, restored.stderr[-3000:]
     job = fresh / "sweeps" / "pair" / "0-coverage-bald_mc-synthetic-s1"
     assert json.loads((job / "job.json").read_text())["platform"] == LEGACY
-    again = sweep(project_root, fresh, *args)
+    again = sweep(project_root, fresh, *args, "sweep.other_platforms=run")
     assert again.returncode == 0, again.stderr[-3000:]
-    assert "not on this machine: run here" in again.stderr and "mission 0:" in again.stderr, again.stderr[-3000:]
+    assert "not on the platform its seed takes: run here" in again.stderr and "mission 0:" in again.stderr
     assert key(json.loads((job / "job.json").read_text())["platform"]) == here()
 
     (marker,) = (fresh / "sweeps" / "shared").glob("pretrain-*/complete.json")

@@ -145,13 +145,14 @@ class SweepSection:
     sweeps root, whose results digest a record there holds, is restored from that record (results only:
     :mod:`ippal.pipeline.restore`) instead of run: a lost sweeps folder does not run finished jobs again.
     null: never."""
-    other_platforms: Literal["run", "reuse"] = "run"
-    """With ``resume``: what a job does whose finished results (its own folder, a copy's source, a record)
-    were computed on another platform than this machine's (:mod:`ippal.config.platform`: another CPU kind or
-    torch; a folder or record that names none counts as another). ``run``: run it here, so that every job of
-    a sweep pairs with the others (reports pair only jobs of one platform); ``reuse``: take those results
-    (a finished study rebuilt on a new machine, or seeds that get no new job). A source made here is always
-    taken first."""
+    other_platforms: Literal["seed", "run", "reuse"] = "seed"
+    """With ``resume``: whose finished results (its own folder, a copy's source, a record) a job takes when
+    they were computed on another platform than this machine's (:mod:`ippal.config.platform`: another CPU
+    kind or torch; a folder or record that names none counts as another). Reports pair only jobs of one
+    platform. ``seed``: decided per seed before the jobs fan out (:mod:`ippal.pipeline.platform_plan`): a
+    seed all of whose jobs have results of one platform takes those, any other seed runs here whatever
+    another platform made. ``run``: only this machine's results, every other job runs here. ``reuse``: any
+    platform's (this machine's first)."""
     shared_only: bool = False
     """true: compute (or find) each job's shared stages (``tile_dataset``, ``pretrain``) in ``shared_dir`` and
     nothing else. Run one at a time with every core before a parallel sweep of the same grid, so that its

@@ -204,8 +204,14 @@ def _results_without_running(
 
     if not cfg.sweep.resume:
         return None
-    platforms = [here(), None] if cfg.sweep.other_platforms == "reuse" else [here()]
-    for platform in platforms:  # this machine's results first; with "reuse", then any platform's
+    from ippal.pipeline.platform_plan import accepted_platform
+
+    platforms = {
+        "reuse": [here(), None],  # this machine's results first, then any platform's
+        "run": [here()],
+        "seed": [accepted_platform(job_dir, int(params.seed))],  # the sweep's plan for the job's seed
+    }[cfg.sweep.other_platforms]
+    for platform in platforms:
         if finished_job(params, job_dir) and platform in (None, key(platform_of_job(job_dir))):
             return "finished", job_dir
         if cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir, platform)):
@@ -225,8 +231,8 @@ def _set_aside_other_platform(params: DictConfig, job_dir: Path, resume: bool) -
 
     if resume and finished_job(params, job_dir):
         logger.info(
-            "job %s: its finished results were computed on %s, not on this machine: run here "
-            "(sweep.other_platforms=run)",
+            "job %s: its finished results were computed on %s, not on the platform its seed takes: run here "
+            "(sweep.other_platforms)",
             job_dir.name,
             label(platform_of_job(job_dir)),
         )
@@ -288,6 +294,13 @@ class SweepCallback(Callback):
         set_levels()  # MLflow's database set-up below logs at INFO through its own handler
         _quiet_mlflow()
         os.environ.pop(SETUP_ERROR_ENV, None)
+        try:
+            from ippal.pipeline.platform_plan import write_plan
+
+            write_plan(config)  # before the jobs fan out: which platform's results each seed takes
+        except Exception:
+            # Without a plan every job takes only this machine's results (the strict choice), and says nothing.
+            logger.exception("the sweep's platform plan failed: every job takes only this machine's results")
         try:
             self._prepare_tracking(config)
         except Exception as exc:

@@ -105,21 +105,3 @@ def test_a_bad_job_count_stops_before_any_sweep(tmp_path, jobs):
     result = queue(tmp_path, jobs=jobs)
     assert result.returncode == 2 and f"IPPAL_STUDY_JOBS={jobs}: expected a whole number >= 1" in result.stderr
     assert not sweeps(result.stdout)
-
-
-def test_only_the_rows_complete_on_the_xeon_reuse_another_platforms_results(tmp_path):
-    """The planner study's part 1 (both worlds), the synthetic acquisition grid's seeds 0-2 and the synthetic
-    labelling study's part 1 were finished on the earlier machine and are only restored elsewhere; every
-    other row runs here what another platform made (the default), its warm-up pass included."""
-    out = queue(tmp_path).stdout
-    reusing = [line for line in sweeps(out) if "sweep.other_platforms=reuse" in line]
-    assert [line.split()[0] + (" dubai" if "dataset=dubai" in line else "") for line in reusing] == [
-        "experiment=study_planners_core",
-        "experiment=study_acquisition",
-        "experiment=study_labelling_core",
-        "experiment=study_planners_core dubai",
-    ]
-    assert seeds_of(reusing[1]) == {0, 1, 2}
-    assert all("sweep.other_platforms" not in line for line in sweeps(out) if line not in reusing)
-    warm = [line for line in sweeps(out, shared_only=True) if "sweep.other_platforms=reuse" in line]
-    assert len(warm) == 2, "the parallel reusing rows' shared-stage passes reuse too"

@@ -75,3 +75,20 @@ def test_run_jobs_and_shared_stages_get_this_machines_platform_copies_and_restor
     assert key(stamped) == here() and stamped["platform_stamped"]
     assert "platform" not in json.loads((sweeps / "study" / "copy" / "job.json").read_text())
     assert stamp_here(sweeps) == []
+
+
+def test_a_seed_takes_the_platform_all_its_jobs_have_else_runs_here():
+    from ippal.pipeline.platform_plan import decide
+
+    available = {
+        0: [{"xeon", "here"}, {"xeon"}],  # every job has the Xeon's results
+        1: [{"here", "xeon"}, {"here"}],  # every job has this machine's: it is preferred
+        2: [{"xeon"}, set()],  # a job to run: the seed runs here
+        3: [{"None"}, {"None"}],  # results of no recorded platform form no group
+    }
+    assert decide(available, "here") == {0: "xeon", 1: "here", 2: "here", 3: "here"}
+    # where two platforms qualify, the study's own results decide: a rebuilt study keeps its numbers
+    both = {0: [{"xeon", "here"}, {"xeon", "here"}]}
+    assert decide(both, "here") == {0: "here"}
+    assert decide(both, "here", own={0: [{"xeon"}, {"xeon"}]}) == {0: "xeon"}
+    assert decide(both, "here", own={0: [{"xeon"}, set()]}) == {0: "here"}, "own results of only some jobs"

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ippal.config.platform import LEGACY, fingerprint
+from ippal.config.platform import LEGACY, fingerprint, key
 from ippal.core.errors import DataError
 from ippal.report.progress import grid, jobs_at_once, main, study_progress
 
@@ -100,6 +100,10 @@ def test_a_job_finished_on_another_platform_waits_unless_the_sweep_reuses_it(tmp
     (elsewhere / "job.json").write_text(json.dumps({**record, "platform": LEGACY}))
     progress = study_progress(study)
     assert (progress.finished, progress.unfinished, progress.seconds) == (1, 1, [600.0])
+    (study / "platform_plan.json").write_text(json.dumps({"seeds": {"0": key(LEGACY)}}))  # seed 0 takes it
+    taking = study_progress(study)
+    assert (taking.finished, taking.unfinished, taking.seconds) == (1, 1, [300.0]), "and this machine's waits"
+    (study / "platform_plan.json").unlink()
     reusing = {**MULTIRUN, "sweep": {**MULTIRUN["sweep"], "other_platforms": "reuse"}}
     (study / "multirun.yaml").write_text(yaml.safe_dump(reusing))
     assert study_progress(study).finished == 2

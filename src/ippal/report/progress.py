@@ -181,10 +181,16 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
         folders[_folder_key(_yaml(overrides_file) or [])] = overrides_file.parent.parent
     out = StudyProgress(study.name, to_copy=0 if copies else None, at_once=jobs_at_once(multirun))
     from ippal.config.platform import here, key
+    from ippal.pipeline.platform_plan import accepted_platform
     from ippal.report.records import platform_of_job
 
-    # A job finished on another platform runs again unless the sweep reuses such results (sweep.other_platforms).
-    any_platform = (multirun.get("sweep") or {}).get("other_platforms") == "reuse"
+    # A job finished on a platform its seed does not take runs again (sweep.other_platforms).
+    policy = (multirun.get("sweep") or {}).get("other_platforms", "seed")
+    any_platform = policy == "reuse"
+
+    def taken(seed: str) -> str:
+        return accepted_platform(study / "(any job)", int(seed)) if policy == "seed" else here()
+
     by_group: dict[tuple[str, str], list[float]] = {}
     waiting: list[tuple[str, str]] = []
     for point in grid(multirun):
@@ -197,7 +203,7 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
         elif (
             folder is not None
             and (folder / JOB_RECORD).is_file()
-            and (any_platform or key(platform_of_job(folder)) == here())
+            and (any_platform or key(platform_of_job(folder)) == taken(point.get("seed", "0")))
         ):
             out.finished += 1
             record = read_json(folder / JOB_RECORD)
@@ -207,7 +213,9 @@ def study_progress(study: Path, copies: bool = False) -> StudyProgress:
                 seconds = float(sum(record["seconds"].values()))
                 out.seconds.append(seconds)
                 by_group.setdefault(group, []).append(seconds)
-        elif copies and out.to_copy is not None and _copy_source(point, study, here()) is not None:
+        elif (
+            copies and out.to_copy is not None and _copy_source(point, study, taken(point.get("seed", "0"))) is not None
+        ):
             out.to_copy += 1
         else:
             out.unknown += is_excluded is None
