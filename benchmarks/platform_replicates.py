@@ -123,6 +123,19 @@ def summary(rows: list[dict], root: Path) -> dict:
             "difference": t_interval(diffs).to_dict(),
             "absolute": t_interval([abs(d) for d in diffs]).to_dict(),
         }
+    # The pairs of one seed share their two pre-trained networks: they are not independent draws, so the
+    # differences are also given per seed (its mean), and their interval over seeds.
+    per_seed: dict[str, dict] = {}
+    for seed in sorted({(r["config"]["dataset"], r["config"]["seed"]) for r in rows}, key=str):
+        mine = [r for r in rows if (r["config"]["dataset"], r["config"]["seed"]) == seed]
+        per_seed[f"{seed[0]} s{seed[1]}"] = {
+            "pairs": len(mine),
+            "start_miou": mine[0]["start_miou"],
+            **{k: statistics.fmean(r[k][1] - r[k][0] for r in mine) for k in ("final_miou", "auc_miou")},
+        }
+    out["per_seed"] = per_seed
+    for key in ("final_miou", "auc_miou"):
+        out[key]["over_seeds"] = t_interval([s[key] for s in per_seed.values()]).to_dict()
     if rows:
         worlds = {r["config"]["dataset"] for r in rows}
         out["old_platform_seed_spread"] = {
@@ -151,6 +164,11 @@ def markdown(rows: list[dict], stats: dict) -> str:
         lines.append(
             f"- {name}: new − old {d['mean']:+.4f} [{d['ci95'][0]:+.4f}, {d['ci95'][1]:+.4f}], "
             f"|new − old| {a['mean']:.4f} (n = {d['n']})"
+        )
+    for name, s in stats.get("per_seed", {}).items():
+        lines.append(
+            f"- {name}: {s['pairs']} pairs, pre-trained {s['start_miou'][0]:.4f} → {s['start_miou'][1]:.4f}, "
+            f"mean Δ final {s['final_miou']:+.4f}, mean Δ AUC {s['auc_miou']:+.4f}"
         )
     spread = stats.get("old_platform_seed_spread")
     if spread:
