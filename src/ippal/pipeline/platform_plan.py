@@ -29,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.platform import here, key, label
 from ippal.config.results import results_digest
+from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json, write_json
 from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, platform_of_job
 
@@ -47,7 +48,7 @@ def record_platforms(records_root: Path | None) -> dict[str, dict[str, set[str]]
     for path in sorted(Path(records_root).glob("*/jobs/*.json")):
         try:
             data = read_json(path)
-        except Exception:  # a malformed record is named where a job reads it (restore)
+        except DataError:  # a malformed record is named where a job reads it (restore)
             continue
         if isinstance(data, dict) and data.get(DIGEST_KEY):
             out[data[DIGEST_KEY]][path.parent.parent.name].add(str(key(data.get(PLATFORM_KEY))))
@@ -57,22 +58,9 @@ def record_platforms(records_root: Path | None) -> dict[str, dict[str, set[str]]
 def finished_platforms(params: DictConfig, folders: list[Path]) -> set[str]:
     """The platform keys of the finished job folders among ``folders`` whose results config is that of
     ``params`` (``str(None)`` for one that names no platform)."""
-    from ippal.config.results import results_config
-    from ippal.pipeline.jobs import job_complete
-    from ippal.pipeline.reuse import _identity, _quick_identity
+    from ippal.pipeline.reuse import matching_finished
 
-    target = results_config(params)
-    identity = _identity(target)
-    found = set()
-    for folder in folders:
-        if not job_complete(folder):
-            continue
-        quick = _quick_identity(folder / "params.yaml")
-        if quick is not None and quick != identity:
-            continue
-        if results_config(OmegaConf.load(folder / "params.yaml")) == target:
-            found.add(str(key(platform_of_job(folder))))
-    return found
+    return {str(key(platform_of_job(folder))) for folder in matching_finished(params, folders)}
 
 
 def decide(

@@ -19,6 +19,7 @@ from __future__ import annotations
 import logging
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
 
 import yaml
@@ -63,27 +64,33 @@ def _quick_identity(params_file: Path) -> tuple | None:
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def matching_finished(params: DictConfig, folders: list[Path]) -> Iterator[Path]:
+    """The finished job folders among ``folders``, in order, whose results config equals that of ``params``."""
+    from ippal.config.results import results_config
+    from ippal.pipeline.jobs import job_complete
+
+    target = results_config(params)
+    identity = _identity(target)
+    for folder in folders:
+        if not job_complete(folder):
+            continue
+        quick = _quick_identity(folder / "params.yaml")
+        if quick is not None and quick != identity:
+            continue
+        if results_config(OmegaConf.load(folder / "params.yaml")) == target:
+            yield folder
+
+
 def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path, platform: str | None = None) -> Path | None:
     """The first finished job folder ``sweeps_root/<study>/<job>/`` (sorted by path), other than
     ``job_root``, whose results config equals ``params`` and, where ``platform`` is given, that was computed
     on the platform of that :func:`ippal.config.platform.key`; None when there is none."""
     from ippal.config.platform import key
-    from ippal.config.results import results_config
-    from ippal.pipeline.jobs import job_complete
 
     here = job_root.resolve()
-    target = results_config(params)
-    identity = _identity(target)
-    for record in sorted(sweeps_root.glob(f"*/*/{JOB_RECORD}")):
-        folder = record.parent
-        if folder.resolve() == here or not job_complete(folder):
-            continue
-        quick = _quick_identity(folder / "params.yaml")
-        if quick is not None and quick != identity:
-            continue
-        if platform is not None and key(platform_of_job(folder)) != platform:
-            continue
-        if results_config(OmegaConf.load(folder / "params.yaml")) == target:
+    folders = [r.parent for r in sorted(sweeps_root.glob(f"*/*/{JOB_RECORD}")) if r.parent.resolve() != here]
+    for folder in matching_finished(params, folders):
+        if platform is None or key(platform_of_job(folder)) == platform:
             return folder
     return None
 
