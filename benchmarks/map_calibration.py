@@ -181,7 +181,7 @@ def measure_mission(root: Path, params, iteration: int) -> dict:
         rows[name] = calibration(view.max(axis=1)[valid], (view.argmax(axis=1) == truth)[valid])
     collected_hits = under_pixels(hits, poses, footprint, size, cell_m)
     if bool(params.labelling.pseudo_labels.enabled):
-        rows.update(_pseudo_rows(params, layout, iteration, tmap, collected, footprint, stored_view, truth, valid))
+        rows.update(_pseudo_rows(params, layout, iteration, tmap, collected, footprint, truth, valid))
 
     by_hits: dict[str, list[dict]] = {"map": [], "collected, sum": [], "network": []}
     for low, high in HIT_BINS:
@@ -204,32 +204,53 @@ def measure_mission(root: Path, params, iteration: int) -> dict:
     }
 
 
-def _pseudo_rows(
-    params, layout, iteration: int, tmap, collected, footprint, stored_view, truth, valid
-) -> dict[str, dict]:
-    """For a run with pseudo labels: the stored map on the pixels that pass the pseudo-label tests
-    (``map, candidates``: confidence and score, no human label) and on those the label stage chose
-    (``map, pseudo labels``: the class-balanced draw, read back from the labelled set)."""
+def _pseudo_rows(params, layout, iteration: int, tmap, collected, footprint, truth, valid) -> dict[str, dict]:
+    """:func:`pseudo_rows` of a run with pseudo labels: its config and the mission's labelled images read."""
     from omegaconf import OmegaConf
 
     from ippal.core.imageset import ImageSet
-    from ippal.labelling.pseudo import MapView, PseudoLabelConfig, candidates, score_threshold
+    from ippal.labelling.pseudo import PseudoLabelConfig
 
     cfg = PseudoLabelConfig(**OmegaConf.to_container(params.labelling.pseudo_labels))
     labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
-    n = len(collected)
+    n = len(collected)  # the mission's images are the last n of its labelled set
+    pseudo = None if labelled.pseudo_labels is None else labelled.pseudo_labels[-n:]
     ignore = int(labelled.meta["classes"].get("ignore_index", 255))
-    human = labelled.labels[-n:] != ignore  # the mission's images are the last n of its labelled set
+    return pseudo_rows(tmap, collected.poses, footprint, cfg, labelled.labels[-n:], pseudo, ignore, truth, valid)
+
+
+def pseudo_rows(
+    tmap,
+    poses: np.ndarray,
+    footprint_m: tuple[float, float],
+    cfg,
+    labels: np.ndarray,
+    pseudo: np.ndarray | None,
+    ignore_index: int,
+    truth: np.ndarray,
+    valid: np.ndarray,
+) -> dict[str, dict]:
+    """The stored map's calibration on the pixels that pass the pseudo-label tests (``map, candidates``:
+    confidence and score, no human label) and on those the label stage chose (``map, pseudo labels``:
+    the class-balanced draw, read back from the labelled set).
+
+    The map is seen under the pixels as the label stage sees it (:func:`ippal.labelling.pseudo.project_map`
+    on the first score layer, the quantile threshold of :func:`~ippal.labelling.pseudo.score_threshold`).
+    ``poses`` (N, 3) metres of the mission's N collected images; ``labels`` and ``pseudo`` (N, h, w) uint8
+    their human and pseudo labels (``ignore_index`` where none; a human label marks a pixel human-labelled,
+    as the stage's request does wherever the truth is not ``ignore_index``); ``truth`` (N, h, w) the
+    world's classes, ``valid`` (N, h, w) bool the pixels that count.
+    """
+    from ippal.labelling.pseudo import candidates, project_map, score_threshold
+
     layer = sorted(tmap.means)[0]
-    scores = under_pixels(tmap.means[layer], collected.poses, footprint, collected.image_size, tmap.grid.cell_m)
-    observed = under_pixels(tmap.hits > 0, collected.poses, footprint, collected.image_size, tmap.grid.cell_m)
-    view = MapView(stored_view, scores, observed)
+    view = project_map(tmap, layer, poses, footprint_m, labels.shape[-2:])
+    human = labels != ignore_index
     allowed = candidates(view, human, cfg, score_threshold(tmap, layer, cfg.max_score_quantile)) & valid
-    confidence, classes = stored_view.max(axis=1), stored_view.argmax(axis=1)
+    confidence, classes = view.probs.max(axis=1), view.probs.argmax(axis=1)
     out = {"map, candidates": calibration(confidence[allowed], (classes == truth)[allowed])}
-    if labelled.pseudo_labels is not None:
-        pseudo = labelled.pseudo_labels[-n:]
-        chosen = (pseudo != ignore) & valid
+    if pseudo is not None:
+        chosen = (pseudo != ignore_index) & valid
         out["map, pseudo labels"] = calibration(confidence[chosen], (pseudo == truth)[chosen])
     return out
 
