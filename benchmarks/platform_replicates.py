@@ -2,11 +2,13 @@
 
 A CPU result repeats bit for bit only on one kind of CPU (:mod:`ippal.config.platform`): on another, the
 same config pre-trains another network and the whole chain drifts. Where a study ran a job again on a new
-machine instead of copying the record of another (``sweep.other_platforms=run``), the committed records
+machine instead of copying the record of another (a seed ``sweep.other_platforms`` runs here), the records
 hold the same config (its results digest) made on two platforms. This pairs every such record and prints
 per pair the iteration-0 test mIoU (the pre-trained network), the final test mIoU and the AUC (mean mIoU
 level, the study report's: over the labelled-image range both jobs measured), then over the pairs the
-mean and 95 % t-interval of the difference (new platform minus old) and of its absolute value, and, to
+mean difference (new platform minus old) and its absolute value, the mean per seed and the 95 %
+t-interval over seeds (the pairs of one seed share its two pre-trained networks: the seed, not the pair,
+is the independent draw; the per-pair interval is kept in the JSON only), and, to
 read them against, the spread over seeds of the same configs on the old platform (the standard deviation
 of each config's AUC over its seeds, averaged). A difference between platforms of the size of the seed
 spread says the platform is one more draw of the network, not a bias.
@@ -160,10 +162,13 @@ def markdown(rows: list[dict], stats: dict) -> str:
     if rows:
         lines.append(f"Old: {rows[0]['platforms'][0]}; new: {rows[0]['platforms'][1]}.")
     for key, name in (("final_miou", "final mIoU"), ("auc_miou", "AUC mIoU")):
-        d, a = stats[key]["difference"], stats[key]["absolute"]
+        d, a, seeds = stats[key]["difference"], stats[key]["absolute"], stats[key]["over_seeds"]
+        # The interval is over seeds only: the pairs of one seed share its two pre-trained networks.
+        interval = "" if seeds["n"] < 2 else f" [{seeds['ci95'][0]:+.4f}, {seeds['ci95'][1]:+.4f}]"
         lines.append(
-            f"- {name}: new − old {d['mean']:+.4f} [{d['ci95'][0]:+.4f}, {d['ci95'][1]:+.4f}], "
-            f"|new − old| {a['mean']:.4f} (n = {d['n']})"
+            f"- {name}: new − old {seeds['mean']:+.4f}{interval} over {seeds['n']} seeds (the mean of each "
+            f"seed's pairs); over the {d['n']} pairs, which are not independent, mean {d['mean']:+.4f}, "
+            f"|new − old| {a['mean']:.4f}"
         )
     for name, s in stats.get("per_seed", {}).items():
         lines.append(

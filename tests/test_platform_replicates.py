@@ -46,3 +46,25 @@ def test_configs_made_on_two_platforms_pair_and_the_seed_spread_is_the_old_platf
     # the old platform's config over seeds 0 and 1 (in "planners"; "acquisition" holds one seed of it)
     assert spread["configs"] == 1 and spread["final_miou_sd"] == pytest.approx(math.sqrt(2) * 0.02)
     assert "a-s0 | 0.5000 → 0.4800" in bench.markdown(rows, stats)
+
+
+def test_the_interval_is_over_seeds_because_the_pairs_of_a_seed_share_its_networks(tmp_path):
+    """Seed 0 has two pairs (final mIoU -0.04 and 0.00: mean -0.02), seed 1 one (+0.02): the mean over
+    seeds is 0 with a t-interval of 1 degree of freedom, t(0.975, 1) = 12.706 times 0.02; the three pairs'
+    mean (-0.0067) is printed without an interval."""
+    for name, seed, old, new, digest in (
+        ("a-s0", 0, 0.70, 0.66, "d0"),
+        ("b-s0", 0, 0.70, 0.70, "d2"),
+        ("a-s1", 1, 0.70, 0.72, "d1"),
+    ):
+        _record(tmp_path, "planners", name, seed, [0.5, 0.6, old], digest, LEGACY)
+        _record(tmp_path, "acquisition", f"9-{name}", seed, [0.5, 0.6, new], digest, NEW)
+    _record(tmp_path, "planners", "c-s0", 0, [0.5, 0.6, 0.7], "d3", LEGACY)  # the old platform holds the most
+    rows = bench.replicates(tmp_path)
+    stats = bench.summary(rows, tmp_path)
+    seeds = stats["final_miou"]["over_seeds"]
+    assert seeds["n"] == 2 and seeds["mean"] == pytest.approx(0.0, abs=1e-12)
+    assert seeds["ci95"] == pytest.approx([-12.7062 * 0.02, 12.7062 * 0.02], abs=1e-4)
+    assert stats["per_seed"]["dubai s0"]["final_miou"] == pytest.approx(-0.02)
+    line = next(s for s in bench.markdown(rows, stats).splitlines() if s.startswith("- final mIoU"))
+    assert "+0.0000 [-0.2541, +0.2541] over 2 seeds" in line and "over the 3 pairs" in line and "-0.0067" in line
