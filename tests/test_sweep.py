@@ -13,7 +13,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from ippal.pipeline.label_cost import ROW_KEYS
-from ippal.report.study import summarise
+from ippal.report.comparison import summarise
 from ippal.report.sweep import write_report
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from ippal.core.errors import DataError
-from ippal.report import study
+from ippal.report import comparison, study
 from ippal.report.curves import mean_level
 from ippal.report.records import load_records
 from ippal.report.sweep import write_report
@@ -118,8 +118,8 @@ def test_a_group_without_pixel_records_says_not_recorded(pixels):
 
 
 def test_the_image_report_ignores_the_pixel_fields(tmp_path):
-    with_pixels = study.summarise(load_records(_write_jobs(tmp_path / "a")))
-    without = study.summarise(load_records(_write_jobs(tmp_path / "b", pixels=False)))
+    with_pixels = comparison.summarise(load_records(_write_jobs(tmp_path / "a")))
+    without = comparison.summarise(load_records(_write_jobs(tmp_path / "b", pixels=False)))
     assert with_pixels == without and "cost" not in with_pixels
     assert with_pixels["common_range"] == [0.0, 16.0]
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from ippal.core.errors import DataError
-from ippal.report import study
+from ippal.report import comparison, study
 from ippal.report.records import collect, load_records, record_of
 from tests.conftest import PROJECT_ROOT, compose_params
 
@@ -258,8 +258,8 @@ def test_retrain_losses_count_superset_pairs_losing_more_than_the_threshold():
         record("a", [0.30, 0.50, 0.47, 0.49, 0.46]),  # 0 -> 1 is pre-training: not a pair; then 2 of 3 lose 0.03
         record("b", [0.30, 0.10, 0.45, 0.44, None]),  # 0 -> 1 falls but is not counted; 0.01 is no loss; None: no pair
     ]
-    assert study.retrain_losses(records) == {"threshold": 0.02, "pairs": 5, "losing": 2}
-    assert study.retrain_losses(records, threshold=0.005)["losing"] == 3
+    assert comparison.retrain_losses(records) == {"threshold": 0.02, "pairs": 5, "losing": 2}
+    assert comparison.retrain_losses(records, threshold=0.005)["losing"] == 3
 
 
 def test_jobs_of_two_platforms_are_not_paired(tmp_path):

@@ -8,7 +8,7 @@ A page under ``docs/`` (e.g. ``docs/planning.md``) marks where a study's table g
 
 ``python -m ippal.report.study --all docs/studies`` rebuilds every study's ``report.json`` from its
 ``jobs/*.json`` and then replaces each marked block of the Markdown pages beside ``docs/studies`` with
-that study's main table (:func:`ippal.report.study.table_lines`: the same rows as its ``report.md``), a
+that study's main table (:func:`ippal.report.study_text.table_lines`: the same rows as its ``report.md``), a
 line saying where it comes from, and its curves. So a number a page quotes from a study is never
 typed by hand and never goes stale. A study without a report yet gets a line saying so.
 """
@@ -24,7 +24,7 @@ from typing import Any
 from ippal.core.atomic import atomic_write_text
 from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json
-from ippal.report.study import table_lines
+from ippal.report.study_text import table_lines
 
 logger = logging.getLogger(__name__)
 

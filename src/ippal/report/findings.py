@@ -7,7 +7,7 @@ Each claim is a set of *comparisons*: a treatment group against a reference grou
 :data:`ippal.report.records.FACTORS`). Per comparison, over its pairs:
 
 * **Δ AUC mIoU** (the primary metric): the mean mIoU level over the labelled-image range common to
-  every job of the comparison (:func:`ippal.report.study.common_range`,
+  every job of the comparison (:func:`ippal.report.comparison.common_range`,
   :func:`ippal.report.curves.mean_level`), treatment minus reference, mean and 95 % t-interval
   (``ddof=1``; :func:`ippal.report.stats.paired_difference`), with n pairs;
 * **Δ final mIoU**, the same for the last evaluation;
@@ -42,10 +42,11 @@ from ippal.core.atomic import atomic_write_text
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import write_json
 from ippal.core.logs import configure_logging
+from ippal.report.comparison import common_range, job_seconds
 from ippal.report.curves import images_to_reach, mean_level
 from ippal.report.records import FACTORS, JobRecord, load_records
 from ippal.report.stats import paired_difference
-from ippal.report.study import common_range, duration_text, job_seconds
+from ippal.report.study_text import duration_text
 
 logger = logging.getLogger("ippal.report.findings")  # not __name__: run as __main__, it would not be under "ippal"
 
