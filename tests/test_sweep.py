@@ -414,18 +414,23 @@ def test_parallel_jobs_through_a_local_tracking_server(project_root, tmp_path):
         assert len(stored) == 1
 
 
-def test_submitit_local_launcher(project_root, tmp_path):
+def test_submitit_local_launcher(project_root, parallel_sweep):
+    """A job run through submitit (beside the pair's sweep: its shared stages are reused; sweep.reuse=false, so
+    the pair's finished copy of the job is not taken and the launcher runs it)."""
     result = sweep(
         project_root,
-        tmp_path,
+        parallel_sweep,
         "hydra/launcher=submitit_local",
         "planner=coverage",
         "seed=1",
         "sweep.name=sub",
+        "sweep.reuse=false",
         "tracking.enabled=false",
     )
     assert result.returncode == 0, result.stderr[-4000:]
-    assert (tmp_path / "sweeps" / "sub" / "0-coverage-bald_mc-synthetic-s1" / "metrics" / "summary.json").exists()
+    job = parallel_sweep / "sweeps" / "sub" / "0-coverage-bald_mc-synthetic-s1"
+    assert (job / "metrics" / "summary.json").exists()
+    assert "reused_from" not in json.loads((job / "job.json").read_text()), "run, not copied"
 
 
 def _fake_job(folder: Path, planner: str, seed: int, curve: list[tuple[int, float]]) -> None:

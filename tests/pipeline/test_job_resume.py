@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import shutil
 
+import pytest
+
 from ippal.pipeline import jobs
 from ippal.pipeline.chain import steps
 from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
@@ -12,10 +14,16 @@ from tests.conftest import TINY_DATASET, TINY_TRAINING, compose_params
 TINY_JOB = [*TINY_DATASET, *TINY_TRAINING, "num_missions=2", "mission.budget_s=120", "tracking.enabled=false"]
 
 
-def test_a_stopped_job_runs_only_its_missing_steps_and_ends_where_a_whole_run_ends(tmp_path):
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory):
+    """A finished tiny job, run once for the module (tests copy it before changing anything)."""
+    folder = tmp_path_factory.mktemp("resume") / "whole"
+    jobs.run_job(compose_params(TINY_JOB), folder, log=lambda _: None)
+    return folder
+
+
+def test_a_stopped_job_runs_only_its_missing_steps_and_ends_where_a_whole_run_ends(whole, tmp_path):
     params = compose_params(TINY_JOB)
-    whole = tmp_path / "whole"
-    jobs.run_job(params, whole, log=lambda _: None)
 
     # What a job killed during mission@1 leaves: the outputs of the steps before it, a half-written
     # temporary, no results, no job.json.
@@ -59,7 +67,7 @@ def test_nothing_is_resumed_from_another_config_or_without_resume(tmp_path):
     assert jobs.steps_done_before(params, folder, todo) == {}
 
 
-def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(tmp_path):
+def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(whole, tmp_path):
     """A stopped attempt made on another machine (its platform.json): none of its steps count, its outputs
     are removed before this attempt runs (so that stopping this one in turn cannot resume them), and the
     job's platform is this machine's."""
@@ -67,7 +75,7 @@ def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(tmp_pa
 
     params = compose_params(TINY_JOB)
     folder = tmp_path / "job"
-    jobs.run_job(params, folder, log=lambda _: None)
+    shutil.copytree(whole, folder, symlinks=True)
     todo = list(steps(params))
     assert key(json.loads((folder / jobs.STEP_PLATFORM).read_text())) == here()
     assert len(jobs.steps_done_before(params, folder, todo)) == len(todo) - 1, "every step but evaluate"
