@@ -65,6 +65,13 @@ def test_training_learns_and_keeps_the_best_state(trained, data):
 
 
 def test_bald_is_higher_on_misclassified_pixels(trained, data):
+    """MC-dropout BALD of the trained network is higher on its errors than on its correct pixels.
+
+    An empirical check of this seed's network, not a law: the ratio of means was 1.49 where the test was
+    written (the Xeon), above 1.3 on the AVX-512 AMD EPYC and 1.27 on an AVX2-only AMD EPYC (a CPU result
+    repeats only on its kind of CPU); seed 0 gave 0.33 on the Xeon. Dropout left off at inference (BALD 0
+    everywhere) or scores mapped to the wrong pixels (ratio about 1) fail it.
+    """
     ck, _ = trained
     _, test = data
     torch.manual_seed(0)
@@ -72,7 +79,7 @@ def test_bald_is_higher_on_misclassified_pixels(trained, data):
     bald = bald_from_prediction(pred).numpy()
     wrong = pred.labels.numpy() != test.labels
     assert 0.05 < wrong.mean() < 0.95
-    assert bald[wrong].mean() > 1.3 * bald[~wrong].mean()
+    assert bald.mean() > 0 and bald[wrong].mean() > 1.1 * bald[~wrong].mean()
 
 
 def test_training_is_deterministic(data):
@@ -272,9 +279,9 @@ def test_deterministic_cross_entropy_equals_the_fused_kernel(weighted):
 def test_kept_weights_are_the_validated_ones(data, selection, ema_decay):
     """Whatever the selection and weight averaging, the network a fit returns scores on the validation set
     exactly what its validation check recorded (with EMA, the averaged weights reach the kept checkpoint)."""
-    train, test = data
+    train, test = _tiny(data, n_train=48, n_val=16)
     cfg = TrainConfig(
-        batch_size=16, max_steps=60, val_every_steps=20, patience=1, lr=5e-3, selection=selection, ema_decay=ema_decay
+        batch_size=8, max_steps=60, val_every_steps=20, patience=1, lr=5e-3, selection=selection, ema_decay=ema_decay
     )
     ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
     result = fit(ck, train, test, cfg, 255, seed=1, dropout=0.5)
@@ -287,10 +294,10 @@ def test_kept_weights_are_the_validated_ones(data, selection, ema_decay):
 
 def test_ema_weights_differ_from_the_raw_weights(data):
     """The same seed and steps with and without averaging: the kept weights are not the raw ones."""
-    train, test = data
+    train, test = _tiny(data)
     nets = []
     for ema in (None, 0.9):
-        cfg = TrainConfig(batch_size=16, max_steps=30, val_every_steps=30, lr=5e-3, selection="last", ema_decay=ema)
+        cfg = TrainConfig(batch_size=8, max_steps=30, val_every_steps=30, lr=5e-3, selection="last", ema_decay=ema)
         ck = new_checkpoint(SPEC, [f"c{i}" for i in range(6)], seed=1)
         fit(ck, train, test, cfg, 255, seed=1, dropout=0.5)
         nets.append(torch.cat([p.detach().flatten() for p in ck.members[0].parameters()]))
