@@ -216,7 +216,7 @@ def _results_without_running(
             return "finished", job_dir
         if cfg.sweep.reuse and (source := find_finished(params, job_dir.parent.parent, job_dir, platform)):
             return "copy", source
-        if records is not None and (record := find_recorded(params, records, platform)):
+        if records is not None and (record := find_recorded(params, records, platform, job_dir.parent.name)):
             return "record", record
     return None
 

@@ -86,6 +86,22 @@ def test_a_copy_restored_names_the_job_that_ran_and_its_own_study_none(tmp_path)
     assert "reused_from" not in json.loads((again / "job.json").read_text()), "its own study's job"
 
 
+def test_a_job_is_restored_from_its_own_studys_record_before_another_studys_copy(tmp_path):
+    """Two records with one digest: the study that ran the job and a study that copied it (sorted first).
+    The job of the first study is restored from its own record, so it is not named a copy of itself."""
+    params = compose_params(["experiment=tiny", "seed=3", "tracking.enabled=false"])
+    records = tmp_path / "studies"
+    copy = _record(records / "acquisition" / "jobs" / "c.json", params, reused_from="planners/3-coverage-x")
+    own = _record(records / "planners" / "jobs" / "o.json", params)
+    assert find_recorded(params, records) == copy, "without a study: the first by path"
+    assert find_recorded(params, records, study="planners") == own
+    assert find_recorded(params, records, study="acquisition") == copy
+    assert find_recorded(params, records, study="robustness") == copy, "a third study: the first by path"
+    target = tmp_path / "sweeps" / "planners" / "3-coverage-bald_mc-synthetic-s3"
+    restore_job(find_recorded(params, records, study=target.parent.name), target, params)
+    assert "reused_from" not in json.loads((target / "job.json").read_text())
+
+
 def test_a_record_without_evaluation_rows_is_named_and_nothing_is_removed(tmp_path):
     params = compose_params(["experiment=tiny", "seed=3", "tracking.enabled=false"])
     broken = _record(tmp_path / "studies" / "planners" / "jobs" / "hand-edited.json", params)

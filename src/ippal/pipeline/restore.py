@@ -38,14 +38,21 @@ from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, load_reco
 logger = logging.getLogger("ippal.pipeline.restore")  # its name under `python -m` too (else __main__: unset level)
 
 
-def find_recorded(params: DictConfig, records_root: Path, platform: str | None = None) -> Path | None:
-    """The first committed record ``records_root/<study>/jobs/*.json`` (sorted by path) whose results digest
-    is that of ``params`` and, where ``platform`` is given, whose platform has that
-    :func:`ippal.config.platform.key`; None when there is none (or ``records_root`` does not exist)."""
+def find_recorded(
+    params: DictConfig, records_root: Path, platform: str | None = None, study: str | None = None
+) -> Path | None:
+    """The first committed record ``records_root/<study>/jobs/*.json`` whose results digest is that of
+    ``params`` and, where ``platform`` is given, whose platform has that :func:`ippal.config.platform.key`;
+    None when there is none (or ``records_root`` does not exist).
+
+    The records of ``study`` (the job's own study, its sweep folder's name) come first, then the others
+    sorted by path: a study's job is restored from its own record, not from another study's copy of it
+    (which would name it a copy of itself, ``reused_from``)."""
     from ippal.config.platform import key
 
     digest = results_digest(params)
-    for path in sorted(Path(records_root).glob("*/jobs/*.json")):
+    paths = sorted(Path(records_root).glob("*/jobs/*.json"))
+    for path in sorted(paths, key=lambda path: path.parent.parent.name != study):  # stable: own study first
         try:
             data = read_json(path)
         except DataError:

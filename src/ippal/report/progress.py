@@ -160,7 +160,7 @@ def _copy_source(point: dict[str, str], study: Path, platform: str | None) -> Pa
     for accepted in dict.fromkeys([platform, None] if cfg.sweep.other_platforms == "reuse" else [platform]):
         found = find_finished(params, study.parent, study / "(not started)", accepted)
         if found is None and cfg.sweep.get("records"):  # relative to where the sweep is started, as it does
-            found = find_recorded(params, Path(cfg.sweep.records), accepted)
+            found = find_recorded(params, Path(cfg.sweep.records), accepted, study.name)
         if found is not None:
             return found
     return None
