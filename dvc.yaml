@@ -102,7 +102,14 @@ stages:
         - src/ippal/config/structured.py
         - src/ippal/config/targets.py
         - src/ippal/core
-        - src/ippal/learning
+        - src/ippal/learning/__init__.py
+        - src/ippal/learning/config.py
+        - src/ippal/learning/erfnet.py
+        - src/ippal/learning/inference.py
+        - src/ippal/learning/metrics.py
+        - src/ippal/learning/models.py
+        - src/ippal/learning/precision.py
+        - src/ippal/learning/unet.py
         - src/ippal/mapping
         - src/ippal/mission
         - src/ippal/pipeline/__init__.py
@@ -268,9 +275,15 @@ stages:
       - src/ippal/core/imageset.py
       - src/ippal/core/jsonio.py
       - src/ippal/core/logs.py
-      - src/ippal/core/progress.py
       - src/ippal/core/seeding.py
-      - src/ippal/learning
+      - src/ippal/learning/__init__.py
+      - src/ippal/learning/config.py
+      - src/ippal/learning/erfnet.py
+      - src/ippal/learning/inference.py
+      - src/ippal/learning/metrics.py
+      - src/ippal/learning/models.py
+      - src/ippal/learning/precision.py
+      - src/ippal/learning/unet.py
       - src/ippal/pipeline/__init__.py
       - src/ippal/pipeline/cli.py
       - src/ippal/pipeline/common.py

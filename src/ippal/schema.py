@@ -34,8 +34,7 @@ from ippal.config.structured import build, schema_of, signature_schema, to_plain
 from ippal.config.targets import instantiate, resolve_target
 from ippal.core.errors import ConfigError
 from ippal.labelling.config import LabellingConfig
-from ippal.learning.inference import InferenceConfig
-from ippal.learning.training import TrainConfig
+from ippal.learning.config import InferenceConfig, TrainConfig
 from ippal.mapping.grid import MappingConfig
 from ippal.mission.config import MissionConfig
 from ippal.pipeline.evaluation_config import EvaluationConfig
@@ -202,6 +201,9 @@ class TargetGroup:
     """Constructor parameters supplied by the code, not the config."""
     extra: tuple[tuple[str, Any, Any], ...] = ()
     """Config fields that are not constructor parameters: (name, annotation, default)."""
+    not_scanned: tuple[str, ...] = ()
+    """Modules of ``package`` that :func:`discover` does not import: they define no targets, and importing
+    them would make every composition wait (Lightning's import, ~4 s of CPU, in ``training``)."""
 
     def base_class(self) -> type:
         module, _, name = self.base.partition(":")
@@ -223,6 +225,7 @@ TARGET_GROUPS: dict[str, TargetGroup] = {
         "torch.nn:Module",
         runtime=("num_classes",),
         extra=(("ensemble_size", int, _ensemble_size_default()),),
+        not_scanned=("training",),
     ),
 }
 
@@ -232,11 +235,14 @@ def class_path(cls: type) -> str:
 
 
 def discover(group: str) -> Iterator[type]:
-    """Every concrete target class of ``group`` defined in its package (a new module is found)."""
+    """Every concrete target class of ``group`` defined in its package (a new module is found), but in
+    the modules it names :attr:`~TargetGroup.not_scanned`."""
     spec = TARGET_GROUPS[group]
     base = spec.base_class()
     package = importlib.import_module(spec.package)
     for info in pkgutil.iter_modules(package.__path__):
+        if info.name in spec.not_scanned:
+            continue
         module = importlib.import_module(f"{spec.package}.{info.name}")
         for _, cls in inspect.getmembers(module, inspect.isclass):
             if cls.__module__ != module.__name__ or not issubclass(cls, base) or inspect.isabstract(cls):

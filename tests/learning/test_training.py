@@ -190,21 +190,24 @@ def test_segmentation_module_is_importable_at_module_level():
 
 
 @pytest.mark.parametrize(
-    ("stage", "absent"),
+    ("module", "absent"),
     [
-        ("label", ("lightning", "torch", "mlflow")),
-        ("tile_dataset", ("lightning", "torch", "mlflow")),
-        ("mission", ("lightning",)),
-        ("evaluate", ("lightning",)),
+        ("ippal.pipeline.label", ("lightning", "torch", "mlflow")),
+        ("ippal.pipeline.tile_dataset", ("lightning", "torch", "mlflow")),
+        ("ippal.pipeline.mission", ("lightning",)),
+        ("ippal.pipeline.evaluate", ("lightning",)),
+        # Hydra's plugin scan imports it at every composition (ippal compose, each sweep, dvc exp run -S)
+        ("hydra_plugins.ippal_resolvers", ("lightning", "mlflow", "matplotlib")),
     ],
 )
-def test_stages_that_do_not_train_do_not_import_lightning(stage, absent, project_root):
-    """Lightning is imported by the training module only; the fast stages stay free of it (design.md)."""
+def test_what_does_not_train_does_not_import_lightning(module, absent, project_root):
+    """Lightning is imported by the training module only; the fast stages and the config schema stay free of
+    it (design.md)."""
     import os
     import subprocess
     import sys
 
-    code = f"import sys, ippal.pipeline.{stage}; print(' '.join(m for m in {absent!r} if m in sys.modules))"
+    code = f"import sys, {module}; print(' '.join(m for m in {absent!r} if m in sys.modules))"
     env = {**os.environ, "PYTHONPATH": str(project_root / "src")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.strip() == ""

@@ -11,57 +11,15 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import torch
 from torch import nn
 
-from ippal.config.schema import check
+from ippal.learning.config import InferenceConfig
 from ippal.learning.precision import warn_if_slow
 
 EPS = 1e-8
-Method = Literal["deterministic", "mc_dropout", "ensemble"]
-Precision = Literal["32-true", "bf16-mixed"]
-
-
-@dataclass(frozen=True)
-class InferenceConfig:
-    """The ``inference`` section: how predictive distributions are formed."""
-
-    method: Method = "mc_dropout"
-    samples: int = 8
-    """T for MC dropout (an ensemble uses all of its members)."""
-    chunk_size: int = 64
-    """Images x samples per forward batch; bounds memory at paper scale."""
-    device: str = "cpu"
-    """cpu, cuda, cuda:1, ... or auto (cuda when available)."""
-    precision: Precision = "32-true"
-    """``32-true``: float32 throughout; ``bf16-mixed``: convolutions under bfloat16 autocast (fast on CPUs
-    with AVX-512-BF16/AMX and on GPUs), softmax and statistics in float32. Changes results (rounding)."""
-    channels_last: bool = False
-    """Run the network in channels-last memory layout (NHWC), which oneDNN convolves about twice as fast
-    on CPU. The same arithmetic in another order: results differ in the last bits of float32."""
-
-    def __post_init__(self) -> None:
-        check(
-            self.method != "mc_dropout" or self.samples >= 2,
-            self,
-            "samples",
-            "T >= 2 samples for MC dropout (use method 'deterministic' for a single pass)",
-        )
-        check(self.chunk_size >= 1, self, "chunk_size", "a positive batch size")
-        check(
-            self.device == "auto" or self.device.split(":")[0] in ("cpu", "cuda", "mps"),
-            self,
-            "device",
-            "cpu, cuda[:index], mps or auto",
-        )
-
-    def torch_device(self) -> torch.device:
-        if self.device == "auto":
-            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        return torch.device(self.device)
 
 
 @dataclass(frozen=True)

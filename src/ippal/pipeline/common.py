@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
@@ -10,12 +10,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from ippal.config.params import section, typed_section
 from ippal.core.imageset import ImageSet
-from ippal.learning.inference import InferenceConfig, predict
+from ippal.learning.config import InferenceConfig, TrainConfig
+from ippal.learning.inference import predict
 from ippal.learning.metrics import SegmentationMetrics
 from ippal.learning.models import Checkpoint, NetworkSpec
-
-if TYPE_CHECKING:  # training imports Lightning; the mission and evaluate stages never train
-    from ippal.learning.training import TrainConfig
 
 
 def network_spec(params: DictConfig) -> NetworkSpec:
@@ -27,8 +25,6 @@ def inference_config(params: DictConfig) -> InferenceConfig:
 
 
 def train_config(params: DictConfig, key: str) -> TrainConfig:
-    from ippal.learning.training import TrainConfig
-
     return typed_section(params, key, TrainConfig)
 
 

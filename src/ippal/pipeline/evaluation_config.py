@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ippal.config.schema import check
-from ippal.learning.inference import InferenceConfig
+from ippal.learning.config import InferenceConfig
 
 
 @dataclass(frozen=True)
