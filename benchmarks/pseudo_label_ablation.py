@@ -413,7 +413,10 @@ def pseudo_tables(data: Results) -> None:
                 for key, r in data[treatment].items()
                 if key in data[other] and (group is None or key[:2] == group)
             ]
-            cells.append(f"{interval(paired)} (n = {len(paired)})" if paired else "-")
+            if not paired:
+                cells.append("-")
+            else:  # interval() names n = 1 itself
+                cells.append(interval(paired) if len(paired) == 1 else f"{interval(paired)} (n = {len(paired)})")
         print(f"| {name} | {treatment} - {other} | " + " | ".join(cells) + " |")
     print("\nClass mix of the pseudo labels (as_run), mean over jobs: share of each class\n")
     classes = next(iter(reference.values()))["classes"]
