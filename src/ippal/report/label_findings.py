@@ -182,10 +182,11 @@ def markdown_lines(world: str, targets: Mapping[str, Any]) -> list[str]:
         "|---|---|---|---|---|",
         *_difference_rows(targets.get("pseudo_labels", [])),
         "",
-        "Why pseudo labels and uncertainty pixels do what they do is measured apart, on the synthetic world's jobs, "
-        "by re-training each job's final labelled set with its labels changed (true classes at the same pixels, "
-        "random pixels, dense labels, a lower pseudo weight; the human pixels moved to random ones): "
-        "[labelling.md](labelling.md#why-pseudo-labels-lower-the-miou-a-re-training-ablation).",
+        "Why pseudo labels and uncertainty pixels do what they do is measured apart, on the jobs of the synthetic "
+        "and the dubai world, by re-training each job's final labelled set with its labels changed (true classes "
+        "at the same pixels, random pixels, dense labels, a lower pseudo weight; the human pixels moved to random "
+        "ones): [labelling.md](labelling.md#why-pseudo-labels-lower-the-miou-a-re-training-ablation) "
+        "(dubai: [its own section](labelling.md#on-the-dubai-world)).",
     ]
     return [*lines, ""]
 
