@@ -89,3 +89,48 @@ def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(whole,
     assert any("an earlier attempt ran on another platform" in line for line in lines)
     assert not any("done by an earlier attempt" in line for line in lines) and not marker.exists()
     assert key(json.loads((folder / "job.json").read_text())["platform"]) == here()
+
+
+def test_a_folder_holding_another_finished_job_is_cleared_before_the_job_runs(whole, tmp_path):
+    """Two presets into one sweep folder can give two configs the same job folder. The other job's record,
+    results and later steps' outputs go before this job writes its params.yaml: a stop midway must not
+    leave a folder that counts as this job finished (the other's job.json and metrics beside this job's
+    params.yaml), nor its outputs as this job's steps done."""
+    from ippal.pipeline.jobs import finished_job
+
+    params = compose_params([*TINY_JOB, "seed=7"])
+    folder = tmp_path / "job"
+    shutil.copytree(whole, folder, symlinks=True)
+    todo = list(steps(params))
+    left = folder / "data" / "missions" / "left-by-the-other-job"
+    left.write_text("")
+
+    def stop_after_first_step(*args, **kwargs):
+        raise KeyboardInterrupt  # the session ends during this job's first step
+
+    lines: list[str] = []
+    real = jobs.run_steps
+    jobs.run_steps = stop_after_first_step
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            jobs.run_job(params, folder, log=lines.append)
+    finally:
+        jobs.run_steps = real
+    assert any("the folder holds another job" in line for line in lines)
+    assert not (folder / "job.json").exists() and not (folder / "metrics").exists() and not left.exists()
+    assert not finished_job(params, folder), "the other job's results do not count as this one's"
+    assert jobs.steps_done_before(params, folder, todo) == {}
+    assert finished_job(compose_params(TINY_JOB), whole), "the source folder is untouched"
+
+    # Such a folder left by the code before this fix: the other job's record and metrics beside this
+    # job's params.yaml. It is neither finished nor collected.
+    from ippal.report.records import collect
+
+    mixed = tmp_path / "sweep" / "0-mixed"
+    shutil.copytree(whole, mixed, symlinks=True)
+    (mixed / "params.yaml").write_text(jobs.OmegaConf.to_yaml(params))
+    assert not finished_job(params, mixed) and not jobs.job_complete(mixed)
+    shutil.copytree(whole, tmp_path / "sweep" / "1-whole", symlinks=True)
+    assert [p.name for p in collect(tmp_path / "sweep", tmp_path / "records")] == [
+        p.name for p in collect(whole.parent, tmp_path / "only_whole")
+    ], "only the whole job is collected"

@@ -239,6 +239,16 @@ def run_job(
     from ippal.tracking.runs import end_experiment
 
     job_root.mkdir(parents=True, exist_ok=True)
+    stored = job_root / "params.yaml"
+    if stored.is_file() and results_config(OmegaConf.load(stored)) != results_config(params):
+        # Another job's folder (two presets of one sweep folder give their jobs the same number): its
+        # job.json and metrics would otherwise stand beside this job's params.yaml until this job ends, and a
+        # stop midway would leave a folder that counts as this job finished with the other's results; its
+        # later steps' outputs would count as this job's steps done.
+        from ippal.pipeline.reuse import clear_job_folder
+
+        log(f"{job_root.name}: the folder holds another job (its params.yaml differs): its files are removed")
+        clear_job_folder(job_root)
     if not resumable_here(job_root):
         # An attempt on another platform: none of its outputs may count as a finished step, now or after
         # this attempt is stopped in turn (its platform.json will say this machine).

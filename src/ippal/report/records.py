@@ -86,10 +86,14 @@ pixels a person or the oracle labelled, pseudo labels excluded)."""
 
 def job_complete(job_root: Path) -> bool:
     """Whether ``job_root`` holds a finished job's files: :data:`JOB_RECORD`, ``metrics/summary.json`` and
-    ``params.yaml`` (``ippal.pipeline.jobs.finished_job`` also compares the config)."""
-    return all(
-        p.is_file() for p in (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", job_root / "params.yaml")
-    )
+    ``params.yaml``, the record's :data:`DIGEST_KEY` (where it has one) that of ``params.yaml``: a folder
+    where a job of another config was stopped midway holds the earlier job's record beside the stopped
+    job's params.yaml, and is not finished (``ippal.pipeline.jobs.finished_job`` also compares the config)."""
+    files = (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", job_root / "params.yaml")
+    if not all(p.is_file() for p in files):
+        return False
+    recorded = read_json(job_root / JOB_RECORD).get(DIGEST_KEY)
+    return recorded is None or recorded == results_digest(OmegaConf.load(job_root / "params.yaml"))
 
 
 @dataclass(frozen=True)
