@@ -91,7 +91,7 @@ def test_an_attempt_of_another_platform_is_not_resumed_and_its_outputs_go(whole,
     assert key(json.loads((folder / "job.json").read_text())["platform"]) == here()
 
 
-def test_a_folder_holding_another_finished_job_is_cleared_before_the_job_runs(whole, tmp_path):
+def test_a_folder_holding_another_finished_job_is_cleared_before_the_job_runs(whole, tmp_path, monkeypatch):
     """Two presets into one sweep folder can give two configs the same job folder. The other job's record,
     results and later steps' outputs go before this job writes its params.yaml: a stop midway must not
     leave a folder that counts as this job finished (the other's job.json and metrics beside this job's
@@ -105,17 +105,13 @@ def test_a_folder_holding_another_finished_job_is_cleared_before_the_job_runs(wh
     left = folder / "data" / "missions" / "left-by-the-other-job"
     left.write_text("")
 
-    def stop_after_first_step(*args, **kwargs):
-        raise KeyboardInterrupt  # the session ends during this job's first step
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt  # the session ends before this job's first step is done
 
     lines: list[str] = []
-    real = jobs.run_steps
-    jobs.run_steps = stop_after_first_step
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            jobs.run_job(params, folder, log=lines.append)
-    finally:
-        jobs.run_steps = real
+    monkeypatch.setattr(jobs, "run_steps", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        jobs.run_job(params, folder, log=lines.append)
     assert any("the folder holds another job" in line for line in lines)
     assert not (folder / "job.json").exists() and not (folder / "metrics").exists() and not left.exists()
     assert not finished_job(params, folder), "the other job's results do not count as this one's"
@@ -129,7 +125,7 @@ def test_a_folder_holding_another_finished_job_is_cleared_before_the_job_runs(wh
     mixed = tmp_path / "sweep" / "0-mixed"
     shutil.copytree(whole, mixed, symlinks=True)
     (mixed / "params.yaml").write_text(jobs.OmegaConf.to_yaml(params))
-    assert not finished_job(params, mixed) and not jobs.job_complete(mixed)
+    assert jobs.job_complete(mixed) and not finished_job(params, mixed), "its files, but not this job's"
     shutil.copytree(whole, tmp_path / "sweep" / "1-whole", symlinks=True)
     assert [p.name for p in collect(tmp_path / "sweep", tmp_path / "records")] == [
         p.name for p in collect(whole.parent, tmp_path / "only_whole")

@@ -33,7 +33,7 @@ from ippal.core.jsonio import read_json, write_json
 from ippal.core.progress import Progress
 from ippal.pipeline.chain import Step, run_steps, step_progress, steps
 from ippal.pipeline.layout import Layout
-from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, job_complete
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, job_complete, record_is_of
 
 logger = logging.getLogger(__name__)
 
@@ -153,7 +153,8 @@ def finished_job(params: DictConfig, job_root: Path) -> bool:
     """
     if not job_complete(job_root):
         return False
-    return results_config(OmegaConf.load(job_root / "params.yaml")) == results_config(params)
+    same = results_config(OmegaConf.load(job_root / "params.yaml")) == results_config(params)
+    return same and record_is_of(job_root, results_digest(params))
 
 
 def prune_maps(job_root: Path) -> int:

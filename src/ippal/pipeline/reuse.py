@@ -26,7 +26,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.jsonio import read_json, write_json
-from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, platform_of_job
+from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, platform_of_job, record_is_of
 
 logger = logging.getLogger(__name__)
 
@@ -66,10 +66,11 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 def matching_finished(params: DictConfig, folders: list[Path]) -> Iterator[Path]:
     """The finished job folders among ``folders``, in order, whose results config equals that of ``params``."""
-    from ippal.config.results import results_config
+    from ippal.config.results import results_config, results_digest
     from ippal.pipeline.jobs import job_complete
 
     target = results_config(params)
+    digest = results_digest(params)
     identity = _identity(target)
     for folder in folders:
         if not job_complete(folder):
@@ -77,7 +78,7 @@ def matching_finished(params: DictConfig, folders: list[Path]) -> Iterator[Path]
         quick = _quick_identity(folder / "params.yaml")
         if quick is not None and quick != identity:
             continue
-        if results_config(OmegaConf.load(folder / "params.yaml")) == target:
+        if results_config(OmegaConf.load(folder / "params.yaml")) == target and record_is_of(folder, digest):
             yield folder
 
 

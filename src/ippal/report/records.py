@@ -86,14 +86,20 @@ pixels a person or the oracle labelled, pseudo labels excluded)."""
 
 def job_complete(job_root: Path) -> bool:
     """Whether ``job_root`` holds a finished job's files: :data:`JOB_RECORD`, ``metrics/summary.json`` and
-    ``params.yaml``, the record's :data:`DIGEST_KEY` (where it has one) that of ``params.yaml``: a folder
-    where a job of another config was stopped midway holds the earlier job's record beside the stopped
-    job's params.yaml, and is not finished (``ippal.pipeline.jobs.finished_job`` also compares the config)."""
-    files = (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", job_root / "params.yaml")
-    if not all(p.is_file() for p in files):
-        return False
+    ``params.yaml`` (cheap: sweeps call it on every folder; ``ippal.pipeline.jobs.finished_job`` also
+    compares the config, and :func:`record_is_of` the record's digest)."""
+    return all(
+        p.is_file() for p in (job_root / JOB_RECORD, job_root / "metrics" / "summary.json", job_root / "params.yaml")
+    )
+
+
+def record_is_of(job_root: Path, digest: str) -> bool:
+    """Whether the :data:`JOB_RECORD` of ``job_root`` belongs to the config of results digest ``digest``
+    (a record without one, from before digests, is taken to): a folder where a job of another config was
+    stopped midway, before 2026-12-24, holds the earlier job's record and metrics beside the stopped job's
+    ``params.yaml``, and is not that job finished."""
     recorded = read_json(job_root / JOB_RECORD).get(DIGEST_KEY)
-    return recorded is None or recorded == results_digest(OmegaConf.load(job_root / "params.yaml"))
+    return recorded is None or recorded == digest
 
 
 @dataclass(frozen=True)
@@ -287,6 +293,7 @@ def collect(sweep_dir: Path, dest: Path) -> list[Path]:
     sweep_dir, jobs_dir = Path(sweep_dir), Path(dest) / "jobs"
     folders = sorted({p.parent for p in sweep_dir.glob("**/params.yaml") if (p.parent / "metrics").is_dir()})
     finished = [f for f in folders if job_complete(f) and (f / "metrics" / "evaluation.json").is_file()]
+    finished = [f for f in finished if record_is_of(f, results_digest(OmegaConf.load(f / "params.yaml")))]
     for folder in sorted(set(folders) - set(finished)):
         logger.warning("%s: not finished (no %s or metrics): not collected", folder, JOB_RECORD)
     if not finished:
