@@ -2,6 +2,7 @@
 # `sweep` section (ippal.schema.SweepSection holds its defaults) and the Hydra settings DVC must not
 # see (${hydra:...} cannot be composed by `dvc exp run`).
 defaults:
+  - sweep_folders              # the job folders' names: before the experiment, so that a preset can name more
   - config
   - override schema: sweep     # the experiment's tree plus `sweep`
   - _self_
@@ -16,7 +17,6 @@ hydra:
     dir: ${hydra.runtime.cwd}/sweeps/${sweep.name}/single
   sweep:
     dir: ${hydra.runtime.cwd}/sweeps/${sweep.name}
-    subdir: ${hydra.job.num}-${planner.name}-${acquisition.name}-${dataset.name}-s${seed}
   job:
     chdir: false
   callbacks:

@@ -9,9 +9,9 @@
 #                                            # robustness axes
 #
 # Order: what decides C1 and C4, the mechanism and issue 13's targets first, on both worlds: the planner
-# study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study's
-# part 1 (dense vs random vs uncertainty pixels, with and without pseudo labels), synthetic, then the same
-# on dubai; the labelling study's part 2 (impurity, superpixels) on both; then the synthetic world's
+# study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study
+# (dense vs sparse pixels of four annotators, with and without pseudo labels), synthetic, then the same
+# on dubai; then the synthetic world's
 # acquisition seeds 3-4, the rest of the planner study (seeds 3-4, frontier, local, the random planners)
 # and the mapping ablation; then, dubai at seeds 0-2, the planner study's part 2 (C3: the local planner)
 # and the mapping ablation (C2), so that C1-C4 are judged on both worlds; the robustness axes last
@@ -39,8 +39,11 @@
 # jobs of one platform. Each sweep decides per seed (sweep.other_platforms=seed, ippal.pipeline.platform_plan):
 # a seed all of whose jobs have results of one platform takes them (a finished row is only restored, on any
 # machine); a seed with a job to run runs here whatever another platform made (a row that a later row
-# extends at the same seeds, the planner and labelling studies' part 1, is restored here and run again by
-# that later row).
+# extends at the same seeds, the planner study's part 1, is restored here and run again by that later
+# row). The labelling study was two rows per world until 2026-12-24 (dense, random and uncertainty
+# first, then impurity and superpixels, into one sweep folder): its second row ran the first's seeds on no
+# machine again, so its jobs would never pair with the first's made on another platform; one grid per
+# world does.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 only="${1:-}"
@@ -49,11 +52,9 @@ parallel="${IPPAL_STUDY_JOBS:-2}"
 queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dubai)
     synthetic:study_planners_core:study_planners::serial
     synthetic:study_acquisition:study_acquisition:seed=0,1,2:serial
-    synthetic:study_labelling_core:study_labelling::parallel
+    synthetic:study_labelling:study_labelling::parallel
     dubai:study_planners_core:study_planners::parallel
     dubai:study_acquisition:study_acquisition::parallel
-    dubai:study_labelling_core:study_labelling::parallel
-    synthetic:study_labelling:study_labelling::parallel
     dubai:study_labelling:study_labelling::parallel
     synthetic:study_acquisition:study_acquisition:seed=3,4:parallel
     synthetic:study_planners:study_planners:seed=0,1,2:parallel

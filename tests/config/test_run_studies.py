@@ -53,11 +53,12 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
     assert presets[:6] == [
         "study_planners_core",
         "study_acquisition",
-        "study_labelling_core",
+        "study_labelling",
         "study_planners_core dubai",
         "study_acquisition dubai",
-        "study_labelling_core dubai",
+        "study_labelling dubai",
     ]
+    assert sum(p.startswith("study_labelling") for p in presets) == 2, "one grid per world, in one sweep each"
     assert "study_acquisition" in run[1] and "seed=0,1,2" in run[1]  # the acquisition grid's seeds 0-2 first
     for study in ("study_planners", "study_mapping", "study_labelling"):  # C1-C4 and issue 13 on both worlds
         assert f"{study} dubai" in presets and study in presets

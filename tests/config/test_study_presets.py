@@ -93,25 +93,22 @@ def test_mapping_and_robustness_grids_compose(preset, count):
 
 
 def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels_but_dense():
-    core, rest = jobs("study_labelling_core"), jobs("study_labelling")
-    assert len(core) == stated_count("study_labelling_core") == 30
-    assert len(rest) == stated_count("study_labelling") == 24
-    assert {j["annotator.name"] for j in core} == {"dense", "random", "uncertainty"}, "the targets' groups first"
+    grid = jobs("study_labelling")
+    assert len(grid) == stated_count("study_labelling") == 54
 
     def point(j: dict) -> tuple:
         return j["annotator.name"], j["labelling.pseudo_labels.enabled"], j["planner.name"], j["seed"]
 
-    assert not {point(j) for j in core} & {point(j) for j in rest}, "part 2 repeats no job of part 1"
-    grid = core + rest
+    assert len({point(j) for j in grid}) == len(grid)
     settings = {(j["annotator.name"], j["labelling.pseudo_labels.enabled"]) for j in grid}
     sparse = ("random", "uncertainty", "impurity", "superpixels")
     assert settings == {("dense", False), *((a, p) for a in sparse for p in (False, True))}
-    assert {j["planner.name"] for j in grid} == {"cmaes", "coverage"} and {j["seed"] for j in grid} == {0, 1, 2}
+    assert {j["planner.name"] for j in grid} == {"cmaes", "coverage"}
+    assert [j["seed"] for j in grid] == sorted(j["seed"] for j in grid) == [0] * 18 + [1] * 18 + [2] * 18
     for annotator, pseudo in sorted(settings):  # each setting composes as the sweep composes it
-        preset = "study_labelling_core" if annotator in ("dense", "random", "uncertainty") else "study_labelling"
         cfg = compose(
             [
-                f"experiment={preset}",
+                "experiment=study_labelling",
                 "planner=cmaes",
                 f"annotator={annotator}",
                 f"labelling.pseudo_labels.enabled={pseudo}",
@@ -123,6 +120,41 @@ def test_labelling_study_compares_every_annotator_with_and_without_pseudo_labels
         assert cfg.evaluation.inference.method == "deterministic" and cfg.sweep.name == "study_labelling"
 
 
+def job_folder(overrides: list[str], num: int) -> str:
+    """The folder name Hydra gives job ``num`` of a sweep with ``overrides`` (``hydra.sweep.subdir``)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from omegaconf import open_dict
+
+    with initialize_config_dir(str(CONF), version_base=None):
+        cfg = hydra_compose("sweep", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.job.num = num  # the launcher's
+    return str(cfg.hydra.sweep.subdir)
+
+
+def test_the_labelling_studys_job_folders_name_the_annotator_and_other_studies_keep_their_names():
+    """Before 2026-12-24 the labelling study was two presets into one sweep folder, numbered alike, under
+    names without the annotator: a job of one ran in the other's folder. Every other study's folder names
+    must stay as they were, or a resumed sweep would copy each finished job into a new folder."""
+    names = set()
+    for num, job in enumerate(jobs("study_labelling")[:18]):  # seed 0: every annotator, planner, pseudo setting
+        overrides = [
+            "experiment=study_labelling",
+            f"planner={job['planner.name']}",
+            f"annotator={job['annotator.name']}",
+            f"labelling.pseudo_labels.enabled={job['labelling.pseudo_labels.enabled']}",
+            "seed=0",
+        ]
+        name = job_folder(overrides, num)
+        assert name == f"{num}-{job['planner.name']}-bald_mc-{job['annotator.name']}-synthetic-s0"
+        names.add(name.partition("-")[2])
+    assert len(names) == 10  # 2 planners x 5 annotators: only the pseudo-label setting shares a name (not a number)
+    for preset in ("study_planners", "study_acquisition", "study_mapping", "study_robustness"):
+        assert job_folder([f"experiment={preset}", "planner=mcts", "seed=4"], 3) == "3-mcts-bald_mc-synthetic-s4"
+    assert job_folder(["experiment=study_labelling", "dataset=dubai"], 0) == "0-cmaes-bald_mc-dense-dubai-s0"
+
+
 def test_the_labelling_studys_dense_jobs_are_its_own():
     """Its jobs plot against labelled pixels (which needs recorded label costs), so a labelling sweep beside the
     planner study does not copy that study's dense jobs, whose first part ran before label costs were recorded."""
@@ -132,15 +164,12 @@ def test_the_labelling_studys_dense_jobs_are_its_own():
     def job(*overrides: str) -> dict:
         return results_config(experiment_params(compose(list(overrides), CONF, config_name="sweep")))
 
-    for preset in ("study_labelling_core", "study_labelling"):
-        cfg = compose([f"experiment={preset}", "planner=cmaes", "annotator=random"], CONF, config_name="sweep")
-        assert cfg.evaluation.cost_axis == "pixels", preset
+    cfg = compose(["experiment=study_labelling", "planner=cmaes", "annotator=random"], CONF, config_name="sweep")
+    assert cfg.evaluation.cost_axis == "pixels"
     for planner in ("cmaes", "coverage"):
         common = (f"planner={planner}", "seed=2")
         planner_job = job("experiment=study_planners_core", *common, "acquisition=bald_mc")
-        dense = job(
-            "experiment=study_labelling_core", *common, "annotator=dense", "labelling.pseudo_labels.enabled=false"
-        )
+        dense = job("experiment=study_labelling", *common, "annotator=dense", "labelling.pseudo_labels.enabled=false")
         assert dense != planner_job, planner
         assert "cost_axis" not in planner_job["evaluation"], "the planner study's: images, the earlier behaviour"
         del dense["evaluation"]["cost_axis"]

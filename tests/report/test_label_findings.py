@@ -103,6 +103,5 @@ def test_the_findings_page_has_a_labelling_section_per_world(tmp_path):
     assert t1["cmaes: random + pseudo labels vs dense"]["miou_ratio"]["mean"] == pytest.approx(0.5 / 0.6)
     page = markdown(data)
     assert "### Labelling (synthetic)" in page and "No records in study_labelling_dubai yet" in page
-    for preset in ("study_labelling_core", "study_labelling"):  # both parts, into the one dubai folder
-        assert f"-m experiment={preset} dataset=dubai sweep.name=study_labelling_dubai\n" in page
+    assert "-m experiment=study_labelling dataset=dubai sweep.name=study_labelling_dubai\n" in page
     assert label_targets([]) == {"jobs": 0}

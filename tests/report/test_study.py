@@ -192,6 +192,30 @@ def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
     assert "jobs that ran side by side (a parallel launcher, fewer threads each) overlap" in text
 
 
+def test_collect_keeps_the_job_that_ran_over_its_copy_and_its_restored_twin(tmp_path):
+    """A renumbered grid copies a finished job into its new folder beside the old one (sweep.reuse): one sweep
+    folder then holds one job two or three times, and the record of the job that ran must win whatever the
+    folder names' order (the old rule, the last folder by path, took the copy here)."""
+    shared = tmp_path / "sweeps" / "shared" / "pretrain-abc"
+    overrides = ["pretrain.enabled=false", "planner=cmaes"]
+    sweep = tmp_path / "sweeps" / "a"
+    _fake_job(sweep / "0-cmaes-old", shared, overrides, [(0, 0.3), (10, 0.5)], threads=1)
+    _fake_job(sweep / "1-cmaes-restored", shared, overrides, [(0, 0.3), (10, 0.5)], threads=2)
+    _fake_job(sweep / "2-cmaes-copy", shared, overrides, [(0, 0.3), (10, 0.5)], threads=2)
+    for name, key in (("1-cmaes-restored", "restored_from"), ("2-cmaes-copy", "reused_from")):
+        job = sweep / name / "job.json"
+        job.write_text(json.dumps({**json.loads(job.read_text()), key: "elsewhere"}))
+    dest = tmp_path / "out"
+    assert len(collect(sweep, dest)) == 1
+    (record,) = load_records(dest)
+    assert record.threads == 1 and record.reused_from is None
+    shutil.rmtree(sweep / "0-cmaes-old")  # without the original, the restored one before the copy
+    shutil.rmtree(dest)
+    collect(sweep, dest)
+    (record,) = load_records(dest)
+    assert record.reused_from is None and record.threads == 2
+
+
 def test_bad_records_are_named(tmp_path):
     with pytest.raises(DataError, match="no job records"):
         load_records(tmp_path)

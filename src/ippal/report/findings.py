@@ -58,7 +58,7 @@ SWEEPS: dict[str, tuple[str, ...]] = {
     "study_planners": ("study_planners_core", "study_planners"),
     "study_acquisition": ("study_acquisition",),
     "study_mapping": ("study_mapping",),
-    "study_labelling": ("study_labelling_core", "study_labelling"),
+    "study_labelling": ("study_labelling",),
 }
 """Source study -> the experiment presets (``conf/experiment/<preset>.yaml``) whose sweep produces its records."""
 

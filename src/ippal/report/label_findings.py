@@ -1,9 +1,9 @@
 """Issue 13's targets per world, judged from the labelling study's committed records.
 
-Source: ``docs/studies/study_labelling`` (``study_labelling_<world>`` for another world), the presets
-``conf/experiment/study_labelling_core.yaml`` and ``study_labelling.yaml`` (one sweep folder): the
-planners CMA-ES and coverage, each with dense labels and with the sparse annotators (``random``,
-``uncertainty``, ``impurity``, ``superpixels``), these with and without pseudo labels. Pairs: the same
+Source: ``docs/studies/study_labelling`` (``study_labelling_<world>`` for another world), the preset
+``conf/experiment/study_labelling.yaml``: the planners CMA-ES and coverage, each with dense labels and
+with the sparse annotators (``random``, ``uncertainty``, ``impurity``, ``superpixels``), these with and
+without pseudo labels. Pairs: the same
 seed, planner, world and every other identifying factor
 (:func:`ippal.report.findings.pairs_of`).
 
@@ -37,8 +37,8 @@ from ippal.report.records import JobRecord
 from ippal.report.stats import t_interval
 
 STUDY = "study_labelling"
-PRESETS = ("study_labelling_core", "study_labelling")
-"""The presets whose sweeps (one folder, ``sweeps/study_labelling``) make the study, decisive part first."""
+PRESETS = ("study_labelling",)
+"""The presets whose sweeps (one folder, ``sweeps/study_labelling``) make the study."""
 PLANNERS = ("cmaes", "coverage")
 SPARSE = ("random", "uncertainty", "impurity", "superpixels")
 MIOU_SHARE = 0.95

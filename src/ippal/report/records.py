@@ -284,6 +284,12 @@ def record_file_name(record: JobRecord) -> str:
     return f"{c['planner']}-{c['acquisition']}-{c['dataset']}-s{c['seed']}-{digest}.json"
 
 
+def _provenance_rank(job_root: Path) -> int:
+    """0 for a job that ran in ``job_root``, 1 for one restored from a record, 2 for a copy (``reused_from``)."""
+    data = read_json(job_root / JOB_RECORD)
+    return 2 if data.get("reused_from") else 1 if data.get("restored_from") else 0
+
+
 def collect(sweep_dir: Path, dest: Path) -> list[Path]:
     """Copy the record of every finished job under ``sweep_dir`` into ``dest/jobs/``; the files written.
 
@@ -298,10 +304,18 @@ def collect(sweep_dir: Path, dest: Path) -> list[Path]:
         logger.warning("%s: not finished (no %s or metrics): not collected", folder, JOB_RECORD)
     if not finished:
         raise DataError(sweep_dir, f"no finished job ({JOB_RECORD} beside metrics/summary.json) in this sweep folder")
-    written = []
-    for folder in finished:
+    chosen: dict[str, tuple[Path, JobRecord]] = {}
+    # One job held twice (a copy beside the folder it was copied from): the one that ran is collected, then
+    # a restored one, then a copy; of two alike, the last by path (as one folder per job would give).
+    for folder in sorted(finished, key=lambda f: (-_provenance_rank(f), f)):
         record = record_of(folder)
-        path = jobs_dir / record_file_name(record)
+        name = record_file_name(record)
+        if name in chosen:
+            logger.info("%s holds the same job as %s: %s is collected", folder.name, chosen[name][0].name, folder.name)
+        chosen[name] = (folder, record)
+    written = []
+    for name, (folder, record) in sorted(chosen.items()):
+        path = jobs_dir / name
         if path.exists():
             logger.info("%s replaces %s (the same job)", folder.name, path.name)
         write_json(path, record.to_dict())
