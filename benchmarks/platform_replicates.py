@@ -13,21 +13,25 @@ read them against, the spread over seeds of the same configs on the old platform
 of each config's AUC over its seeds, averaged). A difference between platforms of the size of the seed
 spread says the platform is one more draw of the network, not a bias.
 
-Everything is read from the committed records (``docs/studies/*/jobs/*.json``); nothing runs.
+Everything is read from the committed records (``docs/studies/*/jobs/*.json``, and those a study's re-run on
+another platform replaced there, kept under :data:`SUPERSEDED`); nothing runs. Each pair of platforms is
+its own comparison (a config made on three gives a row to each of the three pairs).
 
-Usage: python benchmarks/platform_replicates.py [--records docs/studies] [--json FILE]
+Usage: python benchmarks/platform_replicates.py [--records docs/studies SUPERSEDED] [--json FILE]
 Results: docs/benchmarks/platform_replicates.json, docs/sweeps.md (platforms).
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import logging
 import math
 import statistics
 import sys
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 from ippal.config.platform import label
@@ -38,13 +42,32 @@ from ippal.report.stats import t_interval
 logger = logging.getLogger("benchmarks.platform_replicates")
 
 
-def records_by_digest(root: Path) -> dict[str, list[tuple[str, JobRecord]]]:
-    """Every record under ``root/<study>/jobs/`` with a results digest, as (study, record) per digest."""
+SUPERSEDED = Path("docs/benchmarks/platform_replicates/superseded")
+"""``<study>/jobs/*.json``: records that a study's re-run on another platform replaced in ``docs/studies`` (the
+same job has the same record name), kept so that they still pair with the re-run: the synthetic labelling
+study's 30 jobs of the Xeon (2026-12-15), run again on the AVX2 AMD EPYC from 2026-12-24."""
+
+
+def _record_paths(roots: Sequence[Path]) -> list[tuple[str, JobRecord]]:
+    """(study, record) of every record under ``root/<study>/jobs/`` of each root with a results digest and a
+    platform, each (study, digest, platform) once: a study's record kept under two roots is one job (the
+    copies of a job in two studies stay: :func:`seed_spread` groups by study)."""
+    out, seen = [], set()
+    for root in roots:
+        for path in sorted(Path(root).glob("*/jobs/*.json")):
+            record = load_record(path)
+            once = (path.parent.parent.name, record.results_digest, record.platform_key)
+            if record.results_digest and record.platform is not None and once not in seen:
+                seen.add(once)
+                out.append((path.parent.parent.name, record))
+    return out
+
+
+def records_by_digest(roots: Sequence[Path]) -> dict[str, list[tuple[str, JobRecord]]]:
+    """Every record of :func:`_record_paths`, as (study, record) per results digest."""
     out: dict[str, list[tuple[str, JobRecord]]] = defaultdict(list)
-    for path in sorted(Path(root).glob("*/jobs/*.json")):
-        record = load_record(path)
-        if record.results_digest and record.platform is not None:
-            out[record.results_digest].append((path.parent.parent.name, record))
+    for study, record in _record_paths(roots):
+        out[record.results_digest].append((study, record))
     return out
 
 
@@ -52,11 +75,11 @@ def _auc(record: JobRecord, lo: float, hi: float) -> float:
     return mean_level(*record.curve("miou"), lo, hi)
 
 
-def replicates(root: Path) -> list[dict]:
-    """One row per config made on two platforms: the old platform's record (the one of the key most records
-    hold) against the other's; a config with several records on one platform takes the first (copies of one
-    job carry the same numbers)."""
-    by_digest = records_by_digest(root)
+def replicates(roots: Sequence[Path]) -> list[dict]:
+    """One row per config and pair of platforms it was made on: the old platform's record (of the two, the
+    one whose key more records hold) against the other's; a config with several records on one platform
+    takes the first (copies of one job carry the same numbers)."""
+    by_digest = records_by_digest(roots)
     counts: dict[str, int] = defaultdict(int)
     for entries in by_digest.values():
         for _, record in entries:
@@ -68,39 +91,41 @@ def replicates(root: Path) -> list[dict]:
             first.setdefault(str(record.platform_key), (study, record))
         if len(first) < 2:
             continue
-        (old_study, old), (new_study, new) = sorted(first.values(), key=lambda e: -counts[str(e[1].platform_key)])[:2]
-        lo = max(old.curve("miou")[0][0], new.curve("miou")[0][0])
-        hi = min(old.curve("miou")[0][-1], new.curve("miou")[0][-1])
-        rows.append(
-            {
-                "job": new.name.split("-", 1)[1] if new.name.split("-", 1)[0].isdigit() else new.name,
-                "config": {k: new.config.get(k) for k in ("planner", "acquisition", "dataset", "seed")},
-                "digest": digest,
-                "studies": [old_study, new_study],
-                "platforms": [label(old.platform), label(new.platform)],
-                "start_miou": [old.rows[0]["miou"], new.rows[0]["miou"]],
-                "final_miou": [old.curve("miou")[1][-1], new.curve("miou")[1][-1]],
-                "final_images": [old.rows[-1]["labelled_images"], new.rows[-1]["labelled_images"]],
-                "auc_range": [lo, hi],
-                "auc_miou": [_auc(old, lo, hi), _auc(new, lo, hi)],
-            }
-        )
+        ordered = sorted(first.values(), key=lambda e: (-counts[str(e[1].platform_key)], str(e[1].platform_key)))
+        for (old_study, old), (new_study, new) in itertools.combinations(ordered, 2):
+            rows.append(_row(digest, old_study, old, new_study, new))
     return rows
 
 
-def seed_spread(root: Path, platform: str, worlds: set[str]) -> dict[str, float]:
+def _row(digest: str, old_study: str, old: JobRecord, new_study: str, new: JobRecord) -> dict:
+    lo = max(old.curve("miou")[0][0], new.curve("miou")[0][0])
+    hi = min(old.curve("miou")[0][-1], new.curve("miou")[0][-1])
+    return {
+        "job": new.name.split("-", 1)[1] if new.name.split("-", 1)[0].isdigit() else new.name,
+        "config": {k: new.config.get(k) for k in ("planner", "acquisition", "dataset", "seed")},
+        "digest": digest,
+        "studies": [old_study, new_study],
+        "platforms": [label(old.platform), label(new.platform)],
+        "start_miou": [old.rows[0]["miou"], new.rows[0]["miou"]],
+        "final_miou": [old.curve("miou")[1][-1], new.curve("miou")[1][-1]],
+        "final_images": [old.rows[-1]["labelled_images"], new.rows[-1]["labelled_images"]],
+        "auc_range": [lo, hi],
+        "auc_miou": [_auc(old, lo, hi), _auc(new, lo, hi)],
+    }
+
+
+def seed_spread(roots: Sequence[Path], platform: str, worlds: set[str]) -> dict[str, float]:
     """Over the configs (all factors but the seed) of ``worlds`` with >= 2 seeds on ``platform`` (a label): the mean of
     their per-config standard deviations (ddof = 1) of final mIoU and of AUC (over the range all of that
     config's jobs measured), and how many configs."""
     groups: dict[tuple, list[JobRecord]] = defaultdict(list)
-    for path in sorted(Path(root).glob("*/jobs/*.json")):
-        record = load_record(path)
-        if label(record.platform) == platform and record.results_digest and record.config.get("dataset") in worlds:
+    for study, record in _record_paths(roots):
+        if label(record.platform) == platform and record.config.get("dataset") in worlds:
             tied = record.config.get("pretrain.seed") == record.seed  # the presets tie the two: not a factor
             factors = tuple(
                 v for k, v in zip(FACTORS, record.factors(), strict=True) if not (tied and k == "pretrain.seed")
             )
-            groups[(path.parent.parent.name, factors)].append(record)
+            groups[(study, factors)].append(record)
     finals, aucs = [], []
     for jobs in groups.values():
         if len({j.seed for j in jobs}) < 2:
@@ -116,7 +141,7 @@ def seed_spread(root: Path, platform: str, worlds: set[str]) -> dict[str, float]
     }
 
 
-def summary(rows: list[dict], root: Path) -> dict:
+def summary(rows: list[dict], roots: Sequence[Path]) -> dict:
     """Mean and 95 % interval of the new-minus-old differences and of their absolute values."""
     out: dict = {"pairs": len(rows)}
     for key in ("start_miou", "final_miou", "auc_miou"):
@@ -142,7 +167,7 @@ def summary(rows: list[dict], root: Path) -> dict:
         worlds = {r["config"]["dataset"] for r in rows}
         out["old_platform_seed_spread"] = {
             "worlds": sorted(worlds),
-            **seed_spread(root, rows[0]["platforms"][0], worlds),
+            **seed_spread(roots, rows[0]["platforms"][0], worlds),
         }
     return out
 
@@ -187,17 +212,29 @@ def markdown(rows: list[dict], stats: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--records", type=Path, default=Path("docs/studies"))
-    parser.add_argument("--json", type=Path, default=None, help="also write the rows and statistics here")
+    parser.add_argument(
+        "--records", type=Path, nargs="+", default=[Path("docs/studies"), SUPERSEDED], help="record roots"
+    )
+    parser.add_argument("--json", type=Path, default=None, help="also write the comparisons here")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    rows = replicates(args.records)
-    stats = summary(rows, args.records)
-    logger.info("%s", markdown(rows, stats))
+    found = comparisons(replicates(args.records), args.records)
+    for comparison in found:
+        old, new = comparison["platforms"]
+        logger.info("## %s → %s\n\n%s", old, new, markdown(comparison["rows"], comparison["summary"]))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"rows": rows, "summary": stats}, indent=2, sort_keys=True) + "\n")
+        args.json.write_text(json.dumps({"comparisons": found}, indent=2, sort_keys=True) + "\n")
     return 0
+
+
+def comparisons(rows: list[dict], roots: Sequence[Path]) -> list[dict]:
+    """The rows grouped by their (old, new) platforms, each with its :func:`summary`, the largest first."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for row in rows:
+        groups[(row["platforms"][0], row["platforms"][1])].append(row)
+    ordered = sorted(groups.items(), key=lambda g: (-len(g[1]), g[0]))
+    return [{"platforms": list(pair), "rows": mine, "summary": summary(mine, roots)} for pair, mine in ordered]
 
 
 if __name__ == "__main__":
