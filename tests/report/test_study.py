@@ -12,6 +12,7 @@ import pytest
 from ippal.core.errors import DataError
 from ippal.report import comparison, study
 from ippal.report.records import collect, load_records, record_of
+from ippal.report.sweep import write_report
 from tests.conftest import PROJECT_ROOT, compose_params
 
 FIXTURE = PROJECT_ROOT / "tests" / "fixtures" / "study_small"
@@ -209,6 +210,10 @@ def test_collect_keeps_the_job_that_ran_over_its_copy_and_its_restored_twin(tmp_
     assert len(collect(sweep, dest)) == 1
     (record,) = load_records(dest)
     assert record.threads == 1 and record.reused_from is None
+    # The sweep's own report takes the same one job (it refused two jobs of one group with one seed).
+    write_report(sweep)
+    report = json.loads((sweep / "report.json").read_text())
+    assert report["seconds"]["threads"] == {"1": 1}
     shutil.rmtree(sweep / "0-cmaes-old")  # without the original, the restored one before the copy
     shutil.rmtree(dest)
     collect(sweep, dest)

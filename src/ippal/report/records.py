@@ -290,32 +290,44 @@ def _provenance_rank(job_root: Path) -> int:
     return 2 if data.get("reused_from") else 1 if data.get("restored_from") else 0
 
 
-def collect(sweep_dir: Path, dest: Path) -> list[Path]:
-    """Copy the record of every finished job under ``sweep_dir`` into ``dest/jobs/``; the files written.
+def finished_jobs(sweep_dir: Path) -> list[tuple[Path, JobRecord]]:
+    """The finished jobs under ``sweep_dir``, one ``(folder, record)`` per job, sorted by record file name.
 
-    Raises:
-        DataError: ``sweep_dir`` holds no finished job.
+    A finished job has its job record, ``metrics/evaluation.json`` and results of its own ``params.yaml``.
+    One job held twice (a copy beside the folder it was copied from, as a renumbered grid leaves them) is
+    taken once: the folder in which it ran, then a restored one, then a copy; of two alike, the last by path
+    (as one folder per job would give). Unfinished folders are logged and left out.
     """
-    sweep_dir, jobs_dir = Path(sweep_dir), Path(dest) / "jobs"
+    sweep_dir = Path(sweep_dir)
     folders = sorted({p.parent for p in sweep_dir.glob("**/params.yaml") if (p.parent / "metrics").is_dir()})
     finished = [f for f in folders if job_complete(f) and (f / "metrics" / "evaluation.json").is_file()]
     finished = [f for f in finished if record_is_of(f, results_digest(OmegaConf.load(f / "params.yaml")))]
     for folder in sorted(set(folders) - set(finished)):
-        logger.warning("%s: not finished (no %s or metrics): not collected", folder, JOB_RECORD)
-    if not finished:
-        raise DataError(sweep_dir, f"no finished job ({JOB_RECORD} beside metrics/summary.json) in this sweep folder")
+        logger.warning("%s: not finished (no %s or metrics): left out", folder, JOB_RECORD)
     chosen: dict[str, tuple[Path, JobRecord]] = {}
-    # One job held twice (a copy beside the folder it was copied from): the one that ran is collected, then
-    # a restored one, then a copy; of two alike, the last by path (as one folder per job would give).
     for folder in sorted(finished, key=lambda f: (-_provenance_rank(f), f)):
         record = record_of(folder)
         name = record_file_name(record)
         if name in chosen:
-            logger.info("%s holds the same job as %s: %s is collected", folder.name, chosen[name][0].name, folder.name)
+            logger.info("%s holds the same job as %s: %s is taken", folder.name, chosen[name][0].name, folder.name)
         chosen[name] = (folder, record)
+    return [chosen[name] for name in sorted(chosen)]
+
+
+def collect(sweep_dir: Path, dest: Path) -> list[Path]:
+    """Copy the record of every finished job under ``sweep_dir`` (:func:`finished_jobs`) into ``dest/jobs/``;
+    the files written.
+
+    Raises:
+        DataError: ``sweep_dir`` holds no finished job.
+    """
+    jobs_dir = Path(dest) / "jobs"
+    jobs = finished_jobs(sweep_dir)
+    if not jobs:
+        raise DataError(sweep_dir, f"no finished job ({JOB_RECORD} beside metrics/summary.json) in this sweep folder")
     written = []
-    for name, (folder, record) in sorted(chosen.items()):
-        path = jobs_dir / name
+    for folder, record in jobs:
+        path = jobs_dir / record_file_name(record)
         if path.exists():
             logger.info("%s replaces %s (the same job)", folder.name, path.name)
         write_json(path, record.to_dict())

@@ -25,16 +25,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from ippal.core.errors import DataError, IppalError
 from ippal.core.logs import configure_logging
-from ippal.report.records import COSTS, JobRecord, job_complete, record_of
+from ippal.report.records import COSTS, finished_jobs
 from ippal.report.study import COST_TITLE, log_report, write_study_report
 
 logger = logging.getLogger("ippal.report.sweep")  # not __name__: run as __main__, it would not be under "ippal"
-
-
-def collect(sweep_dir: Path) -> list[JobRecord]:
-    """The records of the finished jobs in ``sweep_dir`` (sorted by folder)."""
-    folders = sorted(p.parent.parent for p in Path(sweep_dir).glob("**/metrics/evaluation.json"))
-    return [record_of(f) for f in folders if job_complete(f)]
 
 
 def write_report(
@@ -47,7 +41,7 @@ def write_report(
         cost = str(OmegaConf.select(params, "evaluation.cost_axis", default="images")) if params else "images"
     if cost not in COSTS:
         raise DataError(sweep_dir, f"report cost {cost!r}: expected one of {list(COSTS)}")
-    records = collect(sweep_dir)
+    records = [record for _, record in finished_jobs(sweep_dir)]
     if not records:
         raise DataError(sweep_dir, "no finished jobs (job.json beside metrics/) found in this sweep folder")
     for variant in dict.fromkeys(("images", cost)):
