@@ -105,3 +105,26 @@ def test_the_findings_page_has_a_labelling_section_per_world(tmp_path):
     assert "### Labelling (synthetic)" in page and "No records in study_labelling_dubai yet" in page
     assert "-m experiment=study_labelling dataset=dubai sweep.name=study_labelling_dubai\n" in page
     assert label_targets([]) == {"jobs": 0}
+
+
+def test_labelling_md_quotes_the_xeon_runs_numbers_its_records_give():
+    """docs/labelling.md's ablation sections quote the whole-chain T1 reference rows and T2 gap of the jobs
+    the ablation re-trained (the Xeon run, its records kept apart): those quotes must be what the records give."""
+    from pathlib import Path
+
+    from ippal.report.records import load_records
+
+    root = Path(__file__).resolve().parents[2]
+    records = load_records(root / "docs/benchmarks/platform_replicates/superseded/study_labelling")
+    targets = label_targets(records)
+    page = " ".join((root / "docs" / "labelling.md").read_text().split())  # line breaks as spaces
+    reference = {r["label"]: r["miou_ratio"] for r in targets["T1_reference"]}
+    for planner, name in (("cmaes", "CMA-ES"), ("coverage", "coverage")):
+        ratio = reference[f"{planner}: random alone vs dense"]
+        lo, hi = ratio["ci95"]
+        assert f"{ratio['mean']:.3f} [{lo:.3f}, {hi:.3f}] of dense's final mIoU with {name}" in page or (
+            f"{ratio['mean']:.3f} [{lo:.3f}, {hi:.3f}] with {name}" in page
+        ), planner
+    gap = {r["label"]: r["final_miou"]["mean"] for r in targets["T2"]}
+    cmaes, coverage = gap["cmaes: uncertainty vs random pixels"], gap["coverage: uncertainty vs random pixels"]
+    assert f"means {cmaes:.3f} with CMA-ES and {coverage:.3f} with coverage" in page
