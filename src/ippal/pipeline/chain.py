@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable, Collection, Iterator
 from dataclasses import dataclass
 from functools import partial
+from importlib import import_module
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -25,18 +26,27 @@ class Step:
     run: Callable[[DictConfig, Path], object]
 
 
+def _stage_run(module: str) -> Callable[..., object]:
+    """``ippal.pipeline.<module>.run``, imported when first called: listing the steps (a sweep that only
+    restores, copies or checks its jobs) does not import the training stack (Lightning takes seconds)."""
+
+    def run(params: DictConfig, root: Path, **kwargs: object) -> object:
+        return import_module(f"ippal.pipeline.{module}").run(params, root, **kwargs)
+
+    run.__qualname__ = f"ippal.pipeline.{module}.run"
+    return run
+
+
 def steps(params: DictConfig) -> Iterator[Step]:
     """Every step of the experiment configured by ``params``, in execution order."""
-    from ippal.pipeline import evaluate, label, mission, pretrain, retrain, tile_dataset
-
-    yield Step("tile_dataset", tile_dataset.run)
-    yield Step("pretrain", pretrain.run)
+    yield Step("tile_dataset", _stage_run("tile_dataset"))
+    yield Step("pretrain", _stage_run("pretrain"))
     for item in section(params, "iterations"):
         i = int(item["i"])
-        yield Step(f"mission@{i}", partial(mission.run, iteration=i))
-        yield Step(f"label@{i}", partial(label.run, iteration=i))
-        yield Step(f"retrain@{i}", partial(retrain.run, iteration=i))
-    yield Step("evaluate", evaluate.run)
+        yield Step(f"mission@{i}", partial(_stage_run("mission"), iteration=i))
+        yield Step(f"label@{i}", partial(_stage_run("label"), iteration=i))
+        yield Step(f"retrain@{i}", partial(_stage_run("retrain"), iteration=i))
+    yield Step("evaluate", _stage_run("evaluate"))
 
 
 def step_progress(total: int, desc: str) -> Progress:
