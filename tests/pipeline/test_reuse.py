@@ -27,6 +27,22 @@ def _finished(folder: Path, params, shared: Path) -> None:
     (folder / "job.json").write_text(json.dumps({"seconds": {"mission@0": 4.0}, "shared": ["pretrain"]}))
 
 
+def count_full_loads(monkeypatch) -> list[str]:
+    """The job folder names of every full ``OmegaConf.load`` the reuse search makes from now on."""
+    from ippal.pipeline import reuse
+
+    loads: list[str] = []
+    full = OmegaConf.load
+
+    def counted(path):
+        if isinstance(path, (str, Path)):
+            loads.append(Path(path).parent.name)
+        return full(path)
+
+    monkeypatch.setattr(reuse.OmegaConf, "load", counted)
+    return loads
+
+
 def test_the_same_config_is_found_in_another_study_and_copied(tmp_path):
     params = compose_params(["experiment=tiny", "seed=3"])
     shared = tmp_path / "sweeps" / "shared" / "pretrain-x" / "model_00"
@@ -65,21 +81,12 @@ def test_the_same_config_is_found_in_another_study_and_copied(tmp_path):
 def test_candidates_of_another_seed_or_planner_are_passed_over_without_the_full_comparison(tmp_path, monkeypatch):
     """The search reads every finished job's params.yaml: a fast YAML read of the identifying keys first, the
     OmegaConf comparison only for candidates that share them (and for a file the fast read cannot parse)."""
-    from ippal.pipeline import reuse
 
     shared = tmp_path / "shared"
     shared.mkdir()
     for n, overrides in enumerate((["seed=4"], ["planner=cmaes"], ["seed=3", "mission.budget_s=300"], ["seed=3"])):
         _finished(tmp_path / "sweeps" / "s" / f"{n}-job", compose_params(["experiment=tiny", *overrides]), shared)
-    loads = []
-    full = OmegaConf.load
-
-    def counted(path):
-        if isinstance(path, (str, Path)):
-            loads.append(Path(path).parent.name)
-        return full(path)
-
-    monkeypatch.setattr(reuse.OmegaConf, "load", counted)
+    loads = count_full_loads(monkeypatch)
     target = tmp_path / "sweeps" / "t" / "0-job"
     assert find_finished(compose_params(["experiment=tiny", "seed=3"]), tmp_path / "sweeps", target).name == "3-job"
     assert loads == ["2-job", "3-job"], "seed 4 and cmaes skipped; the budget differs only in the full comparison"
@@ -88,3 +95,27 @@ def test_candidates_of_another_seed_or_planner_are_passed_over_without_the_full_
     with pytest.raises(yaml.YAMLError):  # unreadable by the fast read: the full comparison fails on it, as before
         find_finished(compose_params(["experiment=tiny", "seed=3"]), tmp_path / "sweeps", target)
     assert loads == ["2-job", "3-job"]
+
+
+def test_an_index_of_finished_jobs_reads_each_folder_once_for_many_configs(tmp_path, monkeypatch):
+    """A sweep's platform plan matches every job of its grid against every finished folder: FinishedJobs finds
+    what a search per config finds (in the folders' order) and loads each candidate's params.yaml in full
+    once, whatever the number of configs."""
+    from ippal.pipeline import reuse
+
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    variants = (["seed=3"], ["seed=3", "mission.budget_s=300"], ["seed=4"], ["seed=3"])
+    folders = []
+    for n, overrides in enumerate(variants):
+        folders.append(tmp_path / "sweeps" / "s" / f"{n}-job")
+        _finished(folders[-1], compose_params(["experiment=tiny", *overrides]), shared)
+    (folders[2] / "job.json").unlink()  # unfinished: never a match
+    configs = [compose_params(["experiment=tiny", *o]) for o in (["seed=3"], ["seed=3", "mission.budget_s=300"])]
+    expected = [list(reuse.matching_finished(c, folders)) for c in configs]
+    assert expected == [[folders[0], folders[3]], [folders[1]]]
+
+    loads = count_full_loads(monkeypatch)
+    index = reuse.FinishedJobs(folders)
+    assert [list(index.matching(c)) for c in [*configs, *configs]] == expected * 2
+    assert sorted(loads) == ["0-job", "1-job", "3-job"], "each seed-3 candidate loaded once, the seed-4 one never"

@@ -31,6 +31,7 @@ from ippal.config.platform import here, key, label
 from ippal.config.results import results_digest
 from ippal.core.errors import DataError
 from ippal.core.jsonio import read_json, write_json
+from ippal.pipeline.reuse import FinishedJobs
 from ippal.report.records import DIGEST_KEY, JOB_RECORD, PLATFORM_KEY, platform_of_job
 
 logger = logging.getLogger(__name__)
@@ -55,12 +56,10 @@ def record_platforms(records_root: Path | None) -> dict[str, dict[str, set[str]]
     return out
 
 
-def finished_platforms(params: DictConfig, folders: list[Path]) -> set[str]:
+def finished_platforms(params: DictConfig, folders: FinishedJobs) -> set[str]:
     """The platform keys of the finished job folders among ``folders`` whose results config is that of
     ``params`` (``str(None)`` for one that names no platform)."""
-    from ippal.pipeline.reuse import matching_finished
-
-    return {str(key(platform_of_job(folder))) for folder in matching_finished(params, folders)}
+    return {str(key(platform_of_job(folder))) for folder in folders.matching(params)}
 
 
 def decide(
@@ -101,7 +100,7 @@ def write_plan(config: DictConfig) -> dict[str, Any] | None:
     own: dict[frozenset[str], Path] = {}
     for overrides in sweep_dir.glob("*/.hydra/overrides.yaml"):
         own[_folder_key(OmegaConf.to_container(OmegaConf.load(overrides)))] = overrides.parent.parent
-    everywhere = sorted(p.parent for p in sweeps_root.glob(f"*/*/{JOB_RECORD}"))
+    everywhere = FinishedJobs(sorted(p.parent for p in sweeps_root.glob(f"*/*/{JOB_RECORD}")))
     available: dict[int, list[set[str]]] = defaultdict(list)
     own_results: dict[int, list[set[str]]] = defaultdict(list)
     for point in points:
@@ -109,7 +108,7 @@ def write_plan(config: DictConfig) -> dict[str, Any] | None:
         params = experiment_params(compose("sweep", overrides=overrides))
         if excluded_by(params, config.sweep.get("exclude") or []) is not None:
             continue
-        mine_folder = [f for f in [own.get(_folder_key(overrides))] if f]
+        mine_folder = FinishedJobs([f for f in [own.get(_folder_key(overrides))] if f])
         by_study = records.get(results_digest(params), {})
         made_on = finished_platforms(params, everywhere if config.sweep.reuse else mine_folder)
         made_on |= set().union(*by_study.values()) if by_study else set()

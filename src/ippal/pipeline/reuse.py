@@ -19,7 +19,8 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-from collections.abc import Iterator
+from collections import defaultdict
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import yaml
@@ -64,22 +65,41 @@ def _quick_identity(params_file: Path) -> tuple | None:
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
-def matching_finished(params: DictConfig, folders: list[Path]) -> Iterator[Path]:
-    """The finished job folders among ``folders``, in order, whose results config equals that of ``params``."""
-    from ippal.config.results import results_config, results_digest
-    from ippal.pipeline.jobs import job_complete
+class FinishedJobs:
+    """The finished job folders among ``folders``, each read once (:func:`job_complete`, its
+    :data:`IDENTITY` by a fast YAML read, and its full results config when a config of that identity is
+    first compared with it), so that finding the matches of many configs (a sweep's platform plan: every
+    job of the grid against every finished folder) does not read every folder once per config. A snapshot:
+    a folder that finishes later is not seen."""
 
-    target = results_config(params)
-    digest = results_digest(params)
-    identity = _identity(target)
-    for folder in folders:
-        if not job_complete(folder):
-            continue
-        quick = _quick_identity(folder / "params.yaml")
-        if quick is not None and quick != identity:
-            continue
-        if results_config(OmegaConf.load(folder / "params.yaml")) == target and record_is_of(folder, digest):
-            yield folder
+    def __init__(self, folders: Iterable[Path]) -> None:
+        from ippal.pipeline.jobs import job_complete
+
+        self._by_identity: dict[tuple | None, list[tuple[int, Path]]] = defaultdict(list)
+        self._configs: dict[Path, dict] = {}  # a candidate's results config, loaded when first compared
+        for order, folder in enumerate(folders):
+            if job_complete(folder):
+                self._by_identity[_quick_identity(folder / "params.yaml")].append((order, folder))
+
+    def matching(self, params: DictConfig) -> Iterator[Path]:
+        """The folders, in the order given, whose results config equals that of ``params`` (and whose job
+        record holds its digest)."""
+        from ippal.config.results import results_config, results_digest
+
+        target = results_config(params)
+        digest = results_digest(params)
+        # A folder whose params.yaml a plain YAML read could not parse (None) is compared in full.
+        candidates = sorted(self._by_identity.get(_identity(target), []) + self._by_identity.get(None, []))
+        for _, folder in candidates:
+            if folder not in self._configs:
+                self._configs[folder] = results_config(OmegaConf.load(folder / "params.yaml"))
+            if self._configs[folder] == target and record_is_of(folder, digest):
+                yield folder
+
+
+def matching_finished(params: DictConfig, folders: Iterable[Path]) -> Iterator[Path]:
+    """The finished job folders among ``folders``, in order, whose results config equals that of ``params``."""
+    return FinishedJobs(folders).matching(params)
 
 
 def find_finished(params: DictConfig, sweeps_root: Path, job_root: Path, platform: str | None = None) -> Path | None:
