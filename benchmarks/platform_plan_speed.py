@@ -4,8 +4,8 @@ A sweep's callback (:mod:`ippal.pipeline.platform_plan`) composes every job of t
 against every finished job folder under the sweeps root (``sweep.reuse``). This times that matching on
 a real sweeps folder, for the first ``--jobs`` points of a preset's grid: one search per config
 (:func:`ippal.pipeline.reuse.matching_finished`, which reads every folder again for each config, as the
-plan did before 2026-12-24) against one :class:`ippal.pipeline.reuse.FinishedJobs` index built once and
-asked for every config, and checks that both find the same platforms. Composing the configs (Hydra) is
+plan did before 2026-12-24) against one :class:`ippal.pipeline.reuse.FinishedJobs` index asked for every
+config (it reads each folder once), and checks that both find the same platforms. Composing the configs (Hydra) is
 timed apart: both ways pay it. Reads only; writes nothing.
 
 Usage: python benchmarks/platform_plan_speed.py SWEEPS_ROOT [--experiment study_labelling] [--jobs 24]
@@ -65,20 +65,18 @@ def main() -> None:
     per_config = [platforms(matching_finished(c, folders)) for c in configs]
     per_config_s = time.perf_counter() - started
     started = time.perf_counter()
-    index = FinishedJobs(folders)
-    index_s = time.perf_counter() - started
-    started = time.perf_counter()
+    index = FinishedJobs(folders)  # reads the folders as the searches need them
     indexed = [platforms(index.matching(c)) for c in configs]
     indexed_s = time.perf_counter() - started
     if indexed != per_config:
         raise SystemExit("the index found other platforms than the search per config: a bug")
     n = len(configs)
     rows = [
-        "| finished folders | configs | compose per config (s) | search per config (s) | index once (s) "
-        "| indexed, per config (s) | matching, all configs: before → after (s) |",
-        "|---|---|---|---|---|---|---|",
-        f"| {len(folders)} | {n} | {compose_s / n:.3f} | {per_config_s / n:.3f} | {index_s:.2f} | {indexed_s / n:.4f} "
-        f"| {per_config_s:.1f} → {index_s + indexed_s:.1f} |",
+        "| finished folders | configs | compose per config (s) | search per config (s) | one index, per config (s) "
+        "| matching, all configs: before → after (s) |",
+        "|---|---|---|---|---|---|",
+        f"| {len(folders)} | {n} | {compose_s / n:.3f} | {per_config_s / n:.3f} | {indexed_s / n:.4f} "
+        f"| {per_config_s:.1f} → {indexed_s:.1f} |",
     ]
     logger.info("matching %d grid configs of %s against %s:\n%s", n, args.experiment, args.sweeps_root, "\n".join(rows))
 

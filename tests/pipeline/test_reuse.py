@@ -119,3 +119,13 @@ def test_an_index_of_finished_jobs_reads_each_folder_once_for_many_configs(tmp_p
     index = reuse.FinishedJobs(folders)
     assert [list(index.matching(c)) for c in [*configs, *configs]] == expected * 2
     assert sorted(loads) == ["0-job", "1-job", "3-job"], "each seed-3 candidate loaded once, the seed-4 one never"
+
+    quick_reads = []
+    quick = reuse._quick_identity
+    monkeypatch.setattr(reuse, "_quick_identity", lambda path: quick_reads.append(path.parent.name) or quick(path))
+    index = reuse.FinishedJobs(folders)
+    first = index.matching(configs[0])
+    assert next(first) == folders[0] and quick_reads == ["0-job"], "read only as far as the search goes"
+    assert list(index.matching(configs[1])) == [folders[1]], "another search in between"
+    assert list(first) == [folders[3]], "the first search goes on where it stopped, nothing missed"
+    assert quick_reads == ["0-job", "1-job", "3-job"], "each folder read once"

@@ -19,7 +19,6 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -66,20 +65,33 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class FinishedJobs:
-    """The finished job folders among ``folders``, each read once (:func:`job_complete`, its
+    """The finished job folders among ``folders``, each read at most once (:func:`job_complete`, its
     :data:`IDENTITY` by a fast YAML read, and its full results config when a config of that identity is
     first compared with it), so that finding the matches of many configs (a sweep's platform plan: every
-    job of the grid against every finished folder) does not read every folder once per config. A snapshot:
-    a folder that finishes later is not seen."""
+    job of the grid against every finished folder) does not read every folder once per config. Folders
+    are read in order and only as far as a search goes (the first match ends :func:`find_finished`'s)."""
 
     def __init__(self, folders: Iterable[Path]) -> None:
+        self._unread = iter(folders)
+        self._finished: list[tuple[tuple | None, Path]] = []  # (identity, folder) of those read, in order
+        self._configs: dict[Path, dict] = {}  # a candidate's results config, loaded when first compared
+
+    def _read_next(self) -> bool:
+        """Read folders up to the next finished one and add it; False when every folder is read."""
         from ippal.pipeline.jobs import job_complete
 
-        self._by_identity: dict[tuple | None, list[tuple[int, Path]]] = defaultdict(list)
-        self._configs: dict[Path, dict] = {}  # a candidate's results config, loaded when first compared
-        for order, folder in enumerate(folders):
+        for folder in self._unread:
             if job_complete(folder):
-                self._by_identity[_quick_identity(folder / "params.yaml")].append((order, folder))
+                self._finished.append((_quick_identity(folder / "params.yaml"), folder))
+                return True
+        return False
+
+    def _same(self, folder: Path, target: dict, digest: str) -> bool:
+        from ippal.config.results import results_config
+
+        if folder not in self._configs:
+            self._configs[folder] = results_config(OmegaConf.load(folder / "params.yaml"))
+        return self._configs[folder] == target and record_is_of(folder, digest)
 
     def matching(self, params: DictConfig) -> Iterator[Path]:
         """The folders, in the order given, whose results config equals that of ``params`` (and whose job
@@ -88,12 +100,13 @@ class FinishedJobs:
 
         target = results_config(params)
         digest = results_digest(params)
-        # A folder whose params.yaml a plain YAML read could not parse (None) is compared in full.
-        candidates = sorted(self._by_identity.get(_identity(target), []) + self._by_identity.get(None, []))
-        for _, folder in candidates:
-            if folder not in self._configs:
-                self._configs[folder] = results_config(OmegaConf.load(folder / "params.yaml"))
-            if self._configs[folder] == target and record_is_of(folder, digest):
+        identity = _identity(target)
+        position = 0
+        while position < len(self._finished) or self._read_next():
+            quick, folder = self._finished[position]
+            position += 1
+            # A folder whose params.yaml a plain YAML read could not parse (None) is compared in full.
+            if quick in (identity, None) and self._same(folder, target, digest):
                 yield folder
 
 
