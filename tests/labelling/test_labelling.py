@@ -174,3 +174,22 @@ def test_images_of_a_larger_earlier_set_are_moved_aside(world, collected, tmp_pa
     assert sorted(p.name for p in (folder / "images").iterdir()) == ["000.png", "001.png"]
     assert sorted(p.name for p in (folder / "labels").iterdir()) == ["000.png", "001.png"]
     np.testing.assert_array_equal(human.import_labels(smaller, folder, CLASSES, "colour").labels, truth[:2])
+
+
+def test_oracle_finds_the_footprint_a_recorded_poses_rounding_moved_by_a_pixel(world):
+    """A mission records poses rounded to 4 decimals: a pose imaged just below a half-pixel boundary of its
+    footprint can be recorded on it, and rounding to the even pixel then moves the footprint by one. The
+    oracle must label the image that was taken (it raised 'does not match the world' in a study job)."""
+    camera = Camera(CameraConfig(altitude_m=8.0, resolution_px=(32, 32)))
+    _, fh = camera.footprint_size_px(world.gsd_m, 8.0)
+    boundary = (21 + 0.5 + fh / 2) * world.gsd_m  # y / gsd - fh / 2 = 21.5: round() gives 22 (even)
+    imaged = np.array([30.0, boundary - 3e-5, 8.0])  # 21.49994: y0 = 21
+    image, truth, used = camera.capture(world, imaged)
+    recorded = [round(float(v), 4) for v in used]
+    assert recorded[1] == boundary, "the rounding lands on the boundary"
+    moved, _, _ = camera.capture(world, np.array(recorded))
+    assert not np.array_equal(moved, image), "captured again at the recorded pose, the footprint moved"
+    labelled = oracle_labels(ImageSet(image[None], None, [{"pose": recorded}]), world, camera)
+    np.testing.assert_array_equal(labelled.labels[0], truth)
+    with pytest.raises(ValueError, match="does not match the world"):  # a pose more than the rounding off
+        oracle_labels(ImageSet(image[None], None, [{"pose": [30.0, boundary + 0.3, 8.0]}]), world, camera)

@@ -9,16 +9,35 @@ from ippal.labelling.annotators import Request
 from ippal.uav.camera import Camera
 from ippal.world.world import World
 
+POSE_PRECISION_M = 5e-5
+"""How far a recorded pose may lie from the pose imaged: a mission records poses rounded to 4 decimals
+(``pipeline/mission.py``), i.e. to within half of 0.1 mm."""
+
 
 def world_labels(collected: ImageSet, world: World, camera: Camera) -> np.ndarray:
-    """(N, H, W) uint8 ground truth of the collected images (same crop and resampling as each image)."""
+    """(N, H, W) uint8 ground truth of the collected images (same crop and resampling as each image).
+
+    Each image is captured again at its recorded pose and must equal the collected one. A pose that lay
+    within :data:`POSE_PRECISION_M` of a half-pixel boundary of the footprint can round, once recorded, to
+    the neighbouring pixel: then the poses at the ends of that interval (x and y) are tried, and the one
+    that gives back the collected image bit for bit supplies the labels.
+    """
     h, w = collected.image_size
     labels = np.zeros((len(collected), h, w), np.uint8)
     for i, pose in enumerate(collected.poses):
-        image, labels[i], _ = camera.capture(world, pose)
-        if not np.array_equal(image, collected.images[i]):
+        for candidate in _recorded_pose_candidates(pose):
+            image, labels[i], _ = camera.capture(world, candidate)
+            if np.array_equal(image, collected.images[i]):
+                break
+        else:
             raise ValueError(f"image {i} of the collected set does not match the world at its pose {pose.tolist()}")
     return labels
+
+
+def _recorded_pose_candidates(pose: np.ndarray) -> list[np.ndarray]:
+    """The recorded pose first, then the poses its rounding could have come from that differ in x or y."""
+    offsets = (0.0, -POSE_PRECISION_M, POSE_PRECISION_M)
+    return [pose + np.array([dx, dy, 0.0]) for dx in offsets for dy in offsets]
 
 
 def answer(labels: np.ndarray, request: Request, ignore_index: int) -> np.ndarray:
