@@ -11,7 +11,10 @@ Without ``--variant`` the script prints, from the committed files only, per vari
 mean test mIoU with its 95 % t-interval and the standard deviation over seeds, and the superset losses:
 for consecutive iterations i -> i + 1 (a superset of labelled images), over all seed pairs (the
 pipeline draws an independent seed per iteration), the share of pairs where i + 1 scores more than
-0.02 below i, the mean loss, and the mean test mIoU paired (same set, same seed) with ``baseline``.
+0.02 below i, the mean loss, and the mean test mIoU paired (the same labelled set, by its md5, and the
+same seed) with the reference of its run: the variant without overrides measured on the most of the
+same sets. Then per variant and iteration the mean IoU of each class with its share of the labelled
+pixels (recorded with each result; "-" for results measured before it was).
 
 Usage:
     python benchmarks/retrain_spread.py --variant baseline --run . --iterations 5 6 7 8 9 --seeds 0 1 2 3 4
@@ -29,6 +32,11 @@ import math
 import statistics
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ippal.core.imageset import ImageSet
+    from ippal.pipeline.layout import Layout
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "retrain_spread"
 DROP = 0.02
@@ -65,7 +73,9 @@ def measure(run: Path, variant: str, overrides: list[str], iterations: list[int]
     out_dir.mkdir(parents=True, exist_ok=True)
     for iteration, seed in itertools.product(iterations, seeds):
         target = out_dir / f"i{iteration:02d}_s{seed}.json"
+        labelled_md5 = _lock_md5(lock, f"data/labelled/labelled_{iteration:02d}")
         if target.exists():
+            _add_class_share(target, layout, iteration, labelled_md5)
             continue
         labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
         classes = labelled.meta["classes"]["names"]
@@ -86,7 +96,8 @@ def measure(run: Path, variant: str, overrides: list[str], iterations: list[int]
             "iteration": iteration,
             "seed": seed,
             "labelled_images": len(labelled),
-            "labelled_md5": _lock_md5(lock, f"data/labelled/labelled_{iteration:02d}"),
+            "labelled_md5": labelled_md5,
+            "labelled_class_share": class_share(labelled),
             "steps": result.steps,
             "best_step": result.best["step"],
             "val_miou": result.best["miou"],
@@ -106,6 +117,30 @@ def measure(run: Path, variant: str, overrides: list[str], iterations: list[int]
             f"{result.seconds:.0f} s, test mIoU {record['deterministic']['miou']:.3f} (1 pass), "
             f"{record['mc8']['miou']:.3f} (MC 8)"
         )
+
+
+def class_share(labelled: ImageSet) -> dict[str, float]:
+    """Each class's share of the labelled (not ignored) pixels of ``labelled``."""
+    import numpy as np
+
+    names = labelled.meta["classes"]["names"]
+    ignore = int(labelled.meta["classes"].get("ignore_index", 255))
+    labels = labelled.labels
+    counts = np.bincount(labels[labels != ignore].ravel(), minlength=len(names))[: len(names)]
+    return {name: round(float(c) / max(int(counts.sum()), 1), 6) for name, c in zip(names, counts, strict=True)}
+
+
+def _add_class_share(target: Path, layout: Layout, iteration: int, labelled_md5: str | None) -> None:
+    """Give a result measured before shares were recorded its labelled set's class shares, if the run's set
+    is the one it was trained on (same md5)."""
+    from ippal.core.atomic import atomic_write_text
+    from ippal.core.imageset import ImageSet
+
+    record = json.loads(target.read_text())
+    if "labelled_class_share" in record or labelled_md5 is None or record.get("labelled_md5") != labelled_md5:
+        return
+    record["labelled_class_share"] = class_share(ImageSet.load(layout.labelled(iteration), require_labels=True))
+    atomic_write_text(target, json.dumps(record, indent=2, sort_keys=True) + "\n")
 
 
 def _lock_md5(lock: dict, path: str) -> str | None:
@@ -151,6 +186,35 @@ def superset_losses(by_iteration: dict[int, dict[int, dict]], evaluator: str) ->
     return sum(loss > DROP for loss in losses), len(losses), statistics.fmean(losses)
 
 
+def _by_set_and_seed(by_iteration: dict[int, dict[int, dict]]) -> dict[tuple[str, int], dict]:
+    """{(labelled set md5, seed): record} of one variant (records without an md5 are left out)."""
+    return {
+        (r["labelled_md5"], seed): r
+        for runs in by_iteration.values()
+        for seed, r in runs.items()
+        if r.get("labelled_md5")
+    }
+
+
+def overrides_of(by_iteration: dict[int, dict[int, dict]]) -> list[str]:
+    """The overrides one variant was measured with (the same in each of its records)."""
+    return next(iter(next(iter(by_iteration.values())).values()))["overrides"]
+
+
+def reference_of(variant: str, data: dict[str, dict[int, dict[int, dict]]]) -> str | None:
+    """The variant without overrides (its run's own config) that shares the most (set, seed) pairs with
+    ``variant``; None for a variant without overrides itself, or when none shares any."""
+    if not overrides_of(data[variant]):
+        return None
+    mine = set(_by_set_and_seed(data[variant]))
+    best, shared = None, 0
+    for other, by_iteration in data.items():
+        n = len(mine & set(_by_set_and_seed(by_iteration)))
+        if other != variant and not overrides_of(by_iteration) and n > shared:
+            best, shared = other, n
+    return best
+
+
 def report(evaluator: str) -> None:
     data = load()
     if not data:
@@ -172,10 +236,9 @@ def report(evaluator: str) -> None:
                 f"| {statistics.fmean(r['seconds'] for r in runs.values()):.0f} |"
             )
     print(f"\nSuperset losses: re-training on iteration i + 1's superset scoring > {DROP} below iteration i\n")
-    reference = next(iter(data)) if "baseline" not in data else "baseline"
     print(
         "| variant | pairs losing > 0.02 | share | mean loss (i - (i+1)) | pooled sd over seeds "
-        f"| mean mIoU paired vs {reference} (same set and seed) +- 95 % CI |"
+        "| mean mIoU paired vs its reference (same set and seed) +- 95 % CI |"
     )
     print("|---|---|---|---|---|---|")
     for variant, by_iteration in data.items():
@@ -188,16 +251,16 @@ def report(evaluator: str) -> None:
         pooled = math.sqrt(statistics.fmean(s * s for s in sds)) if sds else math.nan
         share = bad / pairs if pairs else math.nan
         paired = "-"
-        if variant != reference:
+        reference = reference_of(variant, data)
+        if reference is not None:
+            theirs = _by_set_and_seed(data[reference])
             diffs = [
-                r[evaluator]["miou"] - data[reference][i][seed][evaluator]["miou"]
-                for i, runs in by_iteration.items()
-                for seed, r in runs.items()
-                if seed in data[reference].get(i, {})
+                r[evaluator]["miou"] - theirs[key][evaluator]["miou"]
+                for key, r in _by_set_and_seed(by_iteration).items()
+                if key in theirs
             ]
-            if diffs:
-                mean, half = interval(diffs)
-                paired = f"{mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
+            mean, half = interval(diffs)
+            paired = f"vs {reference}: {mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
         print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} | {paired} |")
     print("\nPer-class IoU sd over seeds (mean over iterations)\n")
     classes = sorted(next(iter(next(iter(next(iter(data.values())).values())).values()))[evaluator]["per_class_iou"])
@@ -213,6 +276,18 @@ def report(evaluator: str) -> None:
             ]
             cells.append(f"{statistics.fmean(sds):.3f}" if sds else "-")
         print(f"| {variant} | " + " | ".join(cells) + " |")
+    print("\nPer-class mean IoU over seeds, with the class's share of the labelled pixels\n")
+    print("| variant | iteration | images | " + " | ".join(classes) + " |")
+    print("|---|---|---|" + "---|" * len(classes))
+    for variant, by_iteration in data.items():
+        for iteration, runs in sorted(by_iteration.items()):
+            share = next(iter(runs.values())).get("labelled_class_share")
+            cells = []
+            for name in classes:
+                iou = statistics.fmean(r[evaluator]["per_class_iou"][name] for r in runs.values())
+                cells.append(f"{iou:.3f} ({100 * share[name]:.1f} %)" if share else f"{iou:.3f} (-)")
+            images = next(iter(runs.values()))["labelled_images"]
+            print(f"| {variant} | {iteration} | {images} | " + " | ".join(cells) + " |")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -114,6 +114,17 @@ def test_class_weights_inverse_sqrt():
     assert class_weights(labels, 3, 255, "none") is None
 
 
+def test_class_weights_inverse_normalised_and_capped():
+    labels = np.array([0] * 90 + [1] * 10 + [255] * 5, np.uint8)
+    w = class_weights(labels, 3, 255, "inverse").numpy()
+    assert w[2] == 0.0  # an absent class
+    assert w[1] / w[0] == pytest.approx(9.0)
+    assert 0.9 * w[0] + 0.1 * w[1] == pytest.approx(1.0)  # mean pixel weight 1: 1 / (K_present f_c)
+    rare = np.array([0] * 99 + [1], np.uint8)
+    w = class_weights(rare, 2, 255, "inverse").numpy()
+    assert w[0] == pytest.approx(1 / (2 * 0.99)) and w[1] == pytest.approx(10.0)  # 50 before the cap
+
+
 def _tiny(data, n_train=24, n_val=8):
     train, test = data
     return train.subset(range(n_train)), test.subset(range(n_val))

@@ -43,10 +43,11 @@ class TrainConfig:
     """None: the paper's (1 - p) / (2 N); a number: that fixed AdamW weight decay."""
     augment: bool = True
     """Random flips and 90-degree rotations of training images (nadir views have no up direction)."""
-    class_weighting: Literal["none", "inverse_sqrt"] = "inverse_sqrt"
+    class_weighting: Literal["none", "inverse_sqrt", "inverse"] = "inverse_sqrt"
     """Cross-entropy class weights from the training labels: ``inverse_sqrt`` weighs class c by
-    1 / sqrt(frequency_c) (normalised to a mean pixel weight of 1, capped at 10). The paper uses none;
-    with a CPU budget of a few hundred steps, small classes (cars) are otherwise never predicted."""
+    1 / sqrt(frequency_c), ``inverse`` by 1 / frequency_c (both normalised to a mean pixel weight of 1,
+    then capped at 10). The paper uses none; with a CPU budget of a few hundred steps, small classes
+    (cars) are otherwise never predicted."""
     accelerator: str = "cpu"
     """Lightning accelerator: cpu, gpu, auto."""
     devices: int = 1

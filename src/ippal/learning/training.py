@@ -45,9 +45,12 @@ def class_weights(labels: np.ndarray, num_classes: int, ignore_index: int, mode:
     """Per-class loss weights (K,) or None; see :attr:`TrainConfig.class_weighting`."""
     if mode == "none":
         return None
+    if mode not in ("inverse_sqrt", "inverse"):
+        raise ValueError(f"class weighting {mode!r}: expected none, inverse_sqrt or inverse")
     counts = np.bincount(labels[labels != ignore_index].ravel(), minlength=num_classes)[:num_classes].astype(float)
     freq = counts / max(counts.sum(), 1.0)
-    weights = np.where(freq > 0, 1.0 / np.sqrt(np.maximum(freq, 1e-12)), 0.0)
+    positive = np.maximum(freq, 1e-12)
+    weights = np.where(freq > 0, 1.0 / (np.sqrt(positive) if mode == "inverse_sqrt" else positive), 0.0)
     weights /= max(float((freq * weights).sum()), 1e-12)
     return torch.tensor(np.minimum(weights, 10.0), dtype=torch.float32)
 

@@ -1,0 +1,56 @@
+"""The re-training spread benchmark's bookkeeping (benchmarks/retrain_spread.py): superset losses, which
+variant a variant is paired with, and the class shares of a labelled set."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from ippal.core.imageset import ImageSet
+from tests.conftest import PROJECT_ROOT
+
+_spec = importlib.util.spec_from_file_location("retrain_spread", PROJECT_ROOT / "benchmarks" / "retrain_spread.py")
+bench = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
+
+
+def _record(iteration: int, seed: int, miou: float, md5: str, overrides: list[str]) -> dict:
+    return {"iteration": iteration, "seed": seed, "labelled_md5": md5, "overrides": overrides, "x": {"miou": miou}}
+
+
+def _variant(mious: dict[int, list[float]], md5s: dict[int, str], overrides: list[str]) -> dict:
+    return {i: {s: _record(i, s, m, md5s[i], overrides) for s, m in enumerate(values)} for i, values in mious.items()}
+
+
+def test_superset_losses_compare_every_seed_pair_of_consecutive_iterations() -> None:
+    # i0 -> i1: pairs (0.60, 0.55) lose 0.05, (0.60, 0.59) 0.01, (0.58, 0.55) 0.03, (0.58, 0.59) -0.01;
+    # i1 -> i3 is not consecutive and is left out.
+    data = _variant({0: [0.60, 0.58], 1: [0.55, 0.59], 3: [0.10, 0.10]}, {0: "a", 1: "b", 3: "c"}, [])
+    bad, pairs, mean = bench.superset_losses(data, "x")
+    assert (bad, pairs) == (2, 4)
+    assert mean == pytest.approx((0.05 + 0.01 + 0.03 - 0.01) / 4)
+
+
+def test_a_variant_is_paired_with_the_plain_variant_of_its_own_labelled_sets() -> None:
+    old_sets, new_sets = {5: "f1", 6: "f2"}, {5: "n1", 6: "n2"}
+    data = {
+        "baseline": _variant({5: [0.5, 0.5], 6: [0.5, 0.5]}, old_sets, []),
+        "default_run": _variant({5: [0.6, 0.6], 6: [0.6, 0.6]}, new_sets, []),
+        "inverse_old": _variant({5: [0.4, 0.4]}, old_sets, ["train.class_weighting=inverse"]),
+        "inverse_new": _variant({5: [0.7, 0.7], 6: [0.7]}, new_sets, ["train.class_weighting=inverse"]),
+    }
+    assert bench.reference_of("inverse_new", data) == "default_run"  # same iteration numbers, other sets
+    assert bench.reference_of("inverse_old", data) == "baseline"
+    assert bench.reference_of("default_run", data) is None  # a plain variant is a reference itself
+    pairs = bench._by_set_and_seed(data["inverse_new"]).keys() & bench._by_set_and_seed(data["default_run"]).keys()
+    assert sorted(pairs) == [("n1", 0), ("n1", 1), ("n2", 0)]
+
+
+def test_class_share_counts_labelled_pixels_only() -> None:
+    labels = np.array([[[0, 0, 1, 255]], [[2, 255, 0, 0]]], np.uint8)  # 6 labelled pixels: 4 x 0, 1 x 1, 1 x 2
+    images = np.zeros((2, 1, 4, 3), np.uint8)
+    meta = {"classes": {"names": ["a", "b", "c"], "ignore_index": 255}}
+    labelled = ImageSet(images, labels=labels, meta=meta)
+    assert bench.class_share(labelled) == pytest.approx({"a": 4 / 6, "b": 1 / 6, "c": 1 / 6}, abs=1e-6)  # 6 decimals
