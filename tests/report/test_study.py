@@ -287,8 +287,30 @@ def test_retrain_losses_count_superset_pairs_losing_more_than_the_threshold():
         record("a", [0.30, 0.50, 0.47, 0.49, 0.46]),  # 0 -> 1 is pre-training: not a pair; then 2 of 3 lose 0.03
         record("b", [0.30, 0.10, 0.45, 0.44, None]),  # 0 -> 1 falls but is not counted; 0.01 is no loss; None: no pair
     ]
-    assert comparison.retrain_losses(records) == {"threshold": 0.02, "pairs": 5, "losing": 2}
+    losses = comparison.retrain_losses(records)
+    assert {k: losses[k] for k in ("threshold", "pairs", "losing")} == {"threshold": 0.02, "pairs": 5, "losing": 2}
+    assert losses["class_pairs"] == 0 and losses["class_share"] == {}  # no per-class IoUs in these rows
     assert comparison.retrain_losses(records, threshold=0.005)["losing"] == 3
+
+
+def test_retrain_losses_share_a_loss_among_the_classes_it_came_from():
+    from ippal.report.records import JobRecord
+
+    def row(k: int, ious: dict[str, float]) -> dict:
+        return {"labelled_images": 20 * k, "miou": sum(ious.values()) / len(ious), "per_class_iou": ious}
+
+    rows = [
+        row(0, {"a": 0.1, "b": 0.1, "c": 0.1}),
+        row(1, {"a": 0.8, "b": 0.6, "c": 0.4}),  # mIoU 0.6
+        row(2, {"a": 0.8, "b": 0.6, "c": 0.1}),  # mIoU 0.5: c lost all of it
+        row(3, {"a": 0.7, "b": 0.7, "c": 0.1}),  # no loss: not a pair counted in the shares
+        row(4, {"a": 0.4, "b": 0.7, "c": 0.2}),  # loss 0.2/3: a -0.3, c +0.1 -> shares 1.5, 0, -0.5
+    ]
+    losses = comparison.retrain_losses([JobRecord("j", {"planner": "p", "acquisition": "q", "seed": 0}, rows)])
+    assert (losses["pairs"], losses["losing"], losses["class_pairs"]) == (3, 2, 2)
+    assert losses["class_share"] == pytest.approx({"a": 0.75, "c": 0.25, "b": 0.0})
+    assert list(losses["class_share"]) == ["a", "c", "b"]  # largest first
+    assert sum(losses["class_share"].values()) == pytest.approx(1.0)
 
 
 def test_jobs_of_two_platforms_are_not_paired(tmp_path):

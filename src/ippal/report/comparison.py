@@ -34,7 +34,7 @@ import itertools
 import math
 import statistics
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -69,6 +69,11 @@ def signal_values(row: dict[str, Any]) -> dict[str, float]:
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(value: Any) -> float:
+    """``value`` as a float; NaN for null or anything but a number."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
 
 
 def common_range(records: Sequence[JobRecord], cost: str = "images") -> tuple[float, float] | None:
@@ -293,15 +298,41 @@ RETRAIN_LOSS = 0.02
 def retrain_losses(records: Sequence[JobRecord], threshold: float = RETRAIN_LOSS) -> dict[str, Any]:
     """How often re-training on a superset lost test mIoU: over every job's consecutive iterations
     i -> i + 1 from the first re-trained model on (i >= 1; iteration 0 is the pre-trained network), the
-    pairs counted and those whose mIoU fell by more than ``threshold``."""
+    pairs counted and those whose mIoU fell by more than ``threshold``.
+
+    ``class_share``: which classes such losses come from. Per losing pair whose two rows hold
+    ``per_class_iou``, class c's share of the loss is (IoU_c(i) - IoU_c(i + 1)) / K / (mIoU(i) -
+    mIoU(i + 1)), K the classes with an IoU at i (the mIoU is their mean, so the shares sum to 1; a class
+    that gained has a negative share); the mean over those pairs (``class_pairs`` of them), largest first.
+    """
     pairs = losing = 0
+    shares: dict[str, list[float]] = defaultdict(list)
     for record in records:
-        miou = record.curve("miou")[1]
-        for before, after in itertools.pairwise(miou[1:]):
-            if math.isfinite(before) and math.isfinite(after):
-                pairs += 1
-                losing += after < before - threshold
-    return {"threshold": threshold, "pairs": pairs, "losing": losing}
+        rows = record.rows[1:]
+        for before, after in itertools.pairwise(rows):
+            a, b = _number(before.get("miou")), _number(after.get("miou"))
+            if not (math.isfinite(a) and math.isfinite(b)):
+                continue
+            pairs += 1
+            if b >= a - threshold:
+                continue
+            losing += 1
+            ious_a, ious_b = before.get("per_class_iou"), after.get("per_class_iou")
+            if not (isinstance(ious_a, Mapping) and isinstance(ious_b, Mapping)):
+                continue
+            present = [c for c, v in ious_a.items() if math.isfinite(_number(v))]
+            for c in present:
+                change = _number(ious_a[c]) - _number(ious_b.get(c))
+                shares[c].append(change / len(present) / (a - b) if math.isfinite(change) else 0.0)
+    class_pairs = max((len(v) for v in shares.values()), default=0)
+    class_share = {c: float(np.mean(v)) for c, v in shares.items()}
+    return {
+        "threshold": threshold,
+        "pairs": pairs,
+        "losing": losing,
+        "class_pairs": class_pairs,
+        "class_share": dict(sorted(class_share.items(), key=lambda kv: -kv[1])),
+    }
 
 
 def job_seconds(records: Sequence[JobRecord]) -> dict[str, Any]:

@@ -27,6 +27,16 @@ def _diff_text(versus: dict[str, Any] | None, key: str) -> str:
     return f"{d.mean:+.3f}" + (f" ± {d.half:.3f}" if math.isfinite(d.half) else "") + f" (n={d.n}{unpaired})"
 
 
+def _loss_classes_text(losses: dict[str, Any]) -> str:
+    """The sentence giving each class's mean share of such a loss (``clutter 51%, tree 20%, ...``); "" when
+    no losing pair has per-class IoUs."""
+    shares = losses.get("class_share") or {}
+    if not shares:
+        return ""
+    parts = ", ".join(f"{name} {round(share, 2) + 0.0:.0%}" for name, share in shares.items())  # no "-0%"
+    return f" Per class, the mean share of such a loss ({losses['class_pairs']} pairs with per-class IoUs): {parts}."
+
+
 def _interval_text(data: dict[str, Any], unrecorded: bool = False) -> str:
     """The interval's text; "not recorded" for none where ``unrecorded`` (the group's jobs lack the cost)."""
     if unrecorded and data["n"] == 0:
@@ -163,7 +173,7 @@ def markdown(summary: dict[str, Any], title: str) -> str:
             "",
             f"Re-training on a superset (iteration i to i + 1, from the first re-trained model on, every job) "
             f"lost more than {losses['threshold']:g} test mIoU in {losses['losing']} of {losses['pairs']} pairs "
-            f"({losses['losing'] / losses['pairs']:.0%}).",
+            f"({losses['losing'] / losses['pairs']:.0%}).{_loss_classes_text(losses)}",
         ]
     ordered = sorted(summary["groups"].items(), key=lambda kv: -_sort_key(kv[1]["auc_miou"]["mean"]))
     signal_keys = sorted({k for g in summary["groups"].values() for k in g["signals"]})
