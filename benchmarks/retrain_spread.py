@@ -293,7 +293,11 @@ def report(evaluator: str) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--variant", help="measure this variant (name of its results folder)")
-    parser.add_argument("overrides", nargs="*", help="key=value overrides of the params (train.max_steps=600)")
+    parser.add_argument(
+        "overrides",
+        nargs="*",
+        help="key=value overrides of the params (train.max_steps=600), before --iterations and --seeds",
+    )
     parser.add_argument("--run", type=Path, default=Path("."), help="working copy of a finished run")
     parser.add_argument("--iterations", type=int, nargs="+", default=[5, 6, 7, 8, 9])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
