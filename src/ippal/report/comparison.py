@@ -41,7 +41,7 @@ import numpy as np
 
 from ippal.core.errors import DataError
 from ippal.report.curves import PANELS, images_to_reach, mean_level
-from ippal.report.records import COSTS, FACTORS, IDENTITY, NAMED_ONLY_WHEN_SET, JobRecord
+from ippal.report.records import COSTS, FACTORS, IDENTITY, NAMED_ONLY_WHEN_SET, JobRecord, as_number
 from ippal.report.stats import paired_difference, t_interval
 
 FALLBACKS = {key: fallback for key, _, fallback in IDENTITY}
@@ -69,11 +69,6 @@ def signal_values(row: dict[str, Any]) -> dict[str, float]:
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _number(value: Any) -> float:
-    """``value`` as a float; NaN for null or anything but a number."""
-    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
 
 
 def common_range(records: Sequence[JobRecord], cost: str = "images") -> tuple[float, float] | None:
@@ -310,7 +305,7 @@ def retrain_losses(records: Sequence[JobRecord], threshold: float = RETRAIN_LOSS
     for record in records:
         rows = record.rows[1:]
         for before, after in itertools.pairwise(rows):
-            a, b = _number(before.get("miou")), _number(after.get("miou"))
+            a, b = as_number(before.get("miou")), as_number(after.get("miou"))
             if not (math.isfinite(a) and math.isfinite(b)):
                 continue
             pairs += 1
@@ -320,9 +315,9 @@ def retrain_losses(records: Sequence[JobRecord], threshold: float = RETRAIN_LOSS
             ious_a, ious_b = before.get("per_class_iou"), after.get("per_class_iou")
             if not (isinstance(ious_a, Mapping) and isinstance(ious_b, Mapping)):
                 continue
-            present = [c for c, v in ious_a.items() if math.isfinite(_number(v))]
+            present = [c for c, v in ious_a.items() if math.isfinite(as_number(v))]
             for c in present:
-                change = _number(ious_a[c]) - _number(ious_b.get(c))
+                change = as_number(ious_a[c]) - as_number(ious_b.get(c))
                 shares[c].append(change / len(present) / (a - b) if math.isfinite(change) else 0.0)
     class_pairs = max((len(v) for v in shares.values()), default=0)
     class_share = {c: float(np.mean(v)) for c, v in shares.items()}

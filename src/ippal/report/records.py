@@ -153,8 +153,8 @@ class JobRecord:
         if cost == "images":
             x = [float(r["labelled_images"]) for r in self.rows]
         else:
-            x = [_number(r.get(COSTS[cost])) for r in self.rows]
-        return x, [_number(r.get(key)) for r in self.rows]
+            x = [as_number(r.get(COSTS[cost])) for r in self.rows]
+        return x, [as_number(r.get(key)) for r in self.rows]
 
     def cost_recorded(self, cost: str) -> bool:
         """Whether every row holds the label cost ``cost`` (labelled images always; pixels only in records of
@@ -184,7 +184,8 @@ def _hashable(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-def _number(value: Any) -> float:
+def as_number(value: Any) -> float:
+    """``value`` as a float; NaN for null or anything but a number."""
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
 
 
