@@ -1,0 +1,220 @@
+"""Which materials the clutter class holds, per labelled set and in the test set, and which of them each
+network finds (the synthetic world only).
+
+On the synthetic world one class, clutter, is three materials: water, soil and clutter objects
+(``ippal.world.synthetic.materials``). The re-training spread showed that clutter's test IoU decides the
+dips of the default run's learning curve, and that its share of the labelled pixels alone does not decide
+it (docs/learning.md, "The default run's dip"). This script measures the material under every clutter
+pixel: it generates the run's flight, holdout and pre-training worlds again with each pixel's material id
+as its label (the generator's class lookup replaced by the identity; the check below confirms that the
+classes of those materials are the run's labels), crops them at every image's recorded pose as the oracle
+does, and reports, for model i:
+
+* the labelled set it was trained on (the pre-training set for model 0, ``labelled_{i-1}`` after): its
+  images, clutter's share of the labelled pixels, and each material's share of those clutter pixels;
+* on the test set (one deterministic pass of the run's own ``model_i``): clutter's IoU and, per clutter
+  material, its recall (the share of that material's test pixels predicted as clutter) and what the
+  network predicts there most often instead.
+
+Usage:
+    python benchmarks/clutter_materials.py --run <a finished default run> --json docs/benchmarks/clutter_materials.json
+    python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials.json   # the table only
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+
+logger = logging.getLogger("clutter_materials")
+
+CLUTTER_MATERIALS = ("WATER", "SOIL", "CLUTTER_OBJECT")
+LOW_VEGETATION = ("GRASS", "MEADOW", "CROP")
+"""Low vegetation's materials: each one's share of a set's labelled pixels is recorded beside clutter's."""
+
+
+def material_worlds(params, run: Path) -> dict[str, object]:
+    """The run's worlds by name (``world``, ``holdout`` and the pre-training worlds' names), each with the
+    material id of every pixel as its ``labels`` (``(H, W)`` uint8, ``Material`` values)."""
+    from unittest import mock
+
+    from ippal.config.params import typed_section
+    from ippal.pipeline.tile_dataset import dataset_base
+    from ippal.world.config import DatasetConfig
+    from ippal.world.sources import build_worlds
+    from ippal.world.synthetic import generator
+    from ippal.world.synthetic.materials import NUM_MATERIALS
+
+    dataset = typed_section(params, "dataset", DatasetConfig)
+    if dataset.world.synthetic is None:
+        raise SystemExit(f"dataset '{dataset.name}' is not a synthetic world: it has no materials to measure")
+    identity = np.arange(NUM_MATERIALS, dtype=np.uint8)
+    with mock.patch.object(generator, "class_lut", lambda: identity):
+        flight, holdout, pretrain = build_worlds(dataset, dataset_base(run))
+    worlds = {"world": flight, **{w.name: w for w in pretrain}}
+    if holdout is not None:
+        worlds["holdout"] = holdout
+    return worlds
+
+
+def set_materials(image_set, worlds: dict[str, object], camera) -> np.ndarray:
+    """(N, H, W) material ids under every pixel of ``image_set``, cropped at each image's recorded pose from
+    the world its record names (``world`` for collected images); checked against the set's labels."""
+    from ippal.labelling.oracle import world_labels
+    from ippal.world.synthetic.materials import class_lut
+
+    names = [r.get("world", "world") for r in image_set.records]
+    out = np.zeros(image_set.labels.shape, np.uint8)
+    for name in dict.fromkeys(names):
+        rows = [i for i, n in enumerate(names) if n == name]
+        out[rows] = world_labels(image_set.subset(rows), worlds[name], camera)
+    labels = image_set.labels
+    known = labels != int(image_set.meta["classes"].get("ignore_index", 255))
+    if not np.array_equal(class_lut()[out][known], labels[known]):
+        raise SystemExit("the materials' classes differ from the set's labels: not the worlds this run was made from")
+    return out
+
+
+def shares(materials: np.ndarray, ids: list[int]) -> dict[str, float]:
+    """Each clutter material's share of ``materials`` (the material ids of clutter pixels); 0 where none."""
+    return {
+        m: float((materials == c).mean()) if materials.size else 0.0
+        for m, c in zip(CLUTTER_MATERIALS, ids, strict=True)
+    }
+
+
+def measure(run: Path) -> list[dict]:
+    """One row per model of ``run`` (see the module docstring)."""
+    import torch
+    from omegaconf import OmegaConf
+
+    from ippal.config.params import typed_section
+    from ippal.core.imageset import ImageSet
+    from ippal.learning.inference import InferenceConfig, predict
+    from ippal.learning.models import load_checkpoint
+    from ippal.pipeline.common import network_spec, set_threads
+    from ippal.pipeline.layout import Layout
+    from ippal.uav.camera import Camera, CameraConfig
+    from ippal.world.synthetic.materials import CLUTTER, Material
+
+    set_threads()
+    params = OmegaConf.load(run / "params.yaml")
+    layout = Layout(run)
+    camera = Camera(typed_section(params, "uav.camera", CameraConfig))
+    worlds = material_worlds(params, run)
+    test = ImageSet.load(layout.set("test"), require_labels=True)
+    test_materials = set_materials(test, worlds, camera)
+    names = test.meta["classes"]["names"]
+    ignore = int(test.meta["classes"].get("ignore_index", 255))
+    clutter = [int(Material[m]) for m in CLUTTER_MATERIALS]
+    rows = []
+    for index in range(len(params.iterations) + 1):
+        trained_on = layout.set("pretrain") if index == 0 else layout.labelled(index - 1)
+        labelled = ImageSet.load(trained_on, require_labels=True)
+        materials = set_materials(labelled, worlds, camera)
+        known = labelled.labels != ignore
+        in_clutter = materials[known & (labelled.labels == CLUTTER)]
+        checkpoint = load_checkpoint(layout.model(index) / "model.pt", network_spec(params), names)
+        torch.manual_seed(0)
+        predicted = np.concatenate(
+            [
+                predict(checkpoint.members, test.images[s : s + 32], InferenceConfig(method="deterministic"))
+                .labels.numpy()
+                .astype(np.uint8)
+                for s in range(0, len(test), 32)
+            ]
+        )
+        truth, guess = test.labels == CLUTTER, predicted == CLUTTER
+        valid = test.labels != ignore
+        row = {
+            "model": index,
+            "trained_on": trained_on.name,
+            "images": len(labelled),
+            "clutter_share": float((labelled.labels[known] == CLUTTER).mean()),
+            "pixel_share": {
+                m: float((materials[known] == int(Material[m])).mean()) for m in (*CLUTTER_MATERIALS, *LOW_VEGETATION)
+            },
+            "clutter_pixels": int(in_clutter.size),
+            "material_share": shares(in_clutter, clutter),
+            "test_clutter_iou": float((truth & guess).sum() / max(int(((truth | guess) & valid).sum()), 1)),
+            "test_recall": {},
+            "test_instead": {},
+        }
+        for name, material in zip(CLUTTER_MATERIALS, clutter, strict=True):
+            under = test_materials == material
+            row["test_recall"][name] = float(guess[under].mean())
+            counts = np.bincount(predicted[under].ravel(), minlength=len(names))
+            counts[CLUTTER] = 0
+            row["test_instead"][name] = names[int(counts.argmax())]
+        rows.append(row)
+        logger.info(f"model {index}: clutter IoU {row['test_clutter_iou']:.3f}")
+    test_clutter = test_materials[test.labels == CLUTTER]
+    rows.append(
+        {
+            "model": None,
+            "trained_on": "test",
+            "images": len(test),
+            "clutter_share": float((test.labels[test.labels != ignore] == CLUTTER).mean()),
+            "clutter_pixels": int(test_clutter.size),
+            "material_share": shares(test_clutter, clutter),
+        }
+    )
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown: one line per model, then the test set's own composition."""
+    head = (
+        "| model | trained on (images) | clutter share | of it: water / soil / objects | "
+        "soil / meadow + crop (% of pixels) | test clutter IoU | "
+        "test recall: water / soil / objects | predicted instead: water / soil / objects |"
+    )
+    lines = [head, "|---" * 8 + "|"]
+    for r in rows:
+        shares = " / ".join(f"{r['material_share'][m]:.2f}" for m in CLUTTER_MATERIALS)
+        if r["model"] is None:
+            lines.append(f"| test set | ({r['images']}) | {r['clutter_share']:.3f} | {shares} | | | | |")
+            continue
+        recall = " / ".join(f"{r['test_recall'][m]:.2f}" for m in CLUTTER_MATERIALS)
+        instead = " / ".join(r["test_instead"][m] for m in CLUTTER_MATERIALS)
+        pixels = r["pixel_share"]
+        vegetation = 100 * (pixels["MEADOW"] + pixels["CROP"])
+        lines.append(
+            f"| {r['model']} | {r['trained_on']} ({r['images']}) | {r['clutter_share']:.3f} | {shares} | "
+            f"{100 * pixels['SOIL']:.2f} / {vegetation:.1f} | "
+            f"{r['test_clutter_iou']:.3f} | {recall} | {instead} |"
+        )
+    models = [r for r in rows if r["model"] is not None]
+    iou = np.array([r["test_clutter_iou"] for r in models])
+    rs = ", ".join(
+        f"{m.lower()} {np.corrcoef(iou, [r['test_recall'][m] for r in models])[0, 1]:+.2f}" for m in CLUTTER_MATERIALS
+    )
+    lines += [
+        "",
+        f"Pearson r of test clutter IoU with each material's test recall over the {len(models)} models: {rs}.",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--run", type=Path, help="the working copy of a finished synthetic run (params.yaml, data/)")
+    parser.add_argument("--json", type=Path, required=True, help="results file: written with --run, read without")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    if args.run is not None:
+        from ippal.core.atomic import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(measure(args.run.resolve()), indent=2) + "\n")
+    elif not args.json.is_file():
+        raise SystemExit(f"{args.json}: not found (measure it first with --run)")
+    sys.stdout.write(table(json.loads(args.json.read_text())) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""The clutter-materials benchmark (benchmarks/clutter_materials.py): the materials it finds under a set's pixels
+are those the world was generated from, and labels of another world are refused."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from ippal.config.params import typed_section
+from ippal.core.imageset import ImageSet
+from ippal.uav.camera import Camera, CameraConfig
+from ippal.world.synthetic.materials import CLUTTER, Material, class_lut
+from tests.conftest import PROJECT_ROOT, compose_params
+
+_spec = importlib.util.spec_from_file_location(
+    "clutter_materials", PROJECT_ROOT / "benchmarks" / "clutter_materials.py"
+)
+bench = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    params = compose_params(["experiment=tiny"])
+    worlds = bench.material_worlds(params, PROJECT_ROOT)
+    camera = Camera(typed_section(params, "uav.camera", CameraConfig))
+    return worlds, camera
+
+
+def _captured(world, camera, poses: list[list[float]], name: str) -> ImageSet:
+    """Images and class labels of ``world`` at ``poses``, recorded as coming from world ``name``."""
+    images, labels, used = camera.capture_many(world, np.array(poses, float))
+    records = [{"pose": p.tolist(), "world": name} for p in used]
+    return ImageSet(images, labels, records, {"classes": {"ignore_index": 255}})
+
+
+def test_materials_under_a_set_are_the_worlds_and_map_to_its_labels(tiny) -> None:
+    worlds, camera = tiny
+    assert {"world", "holdout"} <= set(worlds)
+    flight = worlds["world"]
+    assert flight.labels.max() > CLUTTER, "material ids, not the six classes"
+    real = type(flight)(flight.image, class_lut()[flight.labels], flight.gsd_m, flight.classes, flight.name)
+    z = camera.config.altitude_m
+    image_set = _captured(real, camera, [[40.0, 40.0, z], [100.0, 60.0, z], [60.0, 120.0, z]], "world")
+    materials = bench.set_materials(image_set, worlds, camera)
+    assert materials.shape == image_set.labels.shape
+    np.testing.assert_array_equal(class_lut()[materials], image_set.labels)
+    assert len(np.unique(materials)) > len(np.unique(image_set.labels)), "several materials share a class"
+
+
+def test_labels_of_another_world_are_refused(tiny) -> None:
+    worlds, camera = tiny
+    flight = worlds["world"]
+    real = type(flight)(flight.image, class_lut()[flight.labels], flight.gsd_m, flight.classes, flight.name)
+    z = camera.config.altitude_m
+    image_set = _captured(real, camera, [[40.0, 40.0, z], [100.0, 60.0, z]], "world")
+    image_set.labels[:] = (image_set.labels + 1) % 6  # every class wrong
+    with pytest.raises(SystemExit, match="differ from the set's labels"):
+        bench.set_materials(image_set, worlds, camera)
+
+
+def test_shares_of_the_clutter_materials() -> None:
+    water, soil, objects = int(Material.WATER), int(Material.SOIL), int(Material.CLUTTER_OBJECT)
+    shares = bench.shares(np.array([water, water, soil, objects], np.uint8), [water, soil, objects])
+    assert shares == {"WATER": 0.5, "SOIL": 0.25, "CLUTTER_OBJECT": 0.25}
+    assert bench.shares(np.array([], np.uint8), [water, soil, objects]) == dict.fromkeys(shares, 0.0)
