@@ -16,9 +16,13 @@ does, and reports, for model i:
   material, its recall (the share of that material's test pixels predicted as clutter) and what the
   network predicts there most often instead.
 
+With ``--control MATERIAL ...`` it re-trains labelled sets instead with those materials' pixels ignored
+(results and tables: ``benchmarks/retrain_spread.py``, variant ``ignore_<materials>``).
+
 Usage:
     python benchmarks/clutter_materials.py --run <a finished default run> --json docs/benchmarks/clutter_materials.json
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials.json   # the table only
+    python benchmarks/clutter_materials.py --run <run> --control MEADOW CROP --iterations 1 --seeds 0 1 2 3 4
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import argparse
 import json
 import logging
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -167,6 +172,36 @@ def measure(run: Path) -> list[dict]:
     return rows
 
 
+def control(run: Path, ignore: list[str], iterations: list[int], seeds: list[int]) -> None:
+    """Re-train labelled sets of ``run`` with the pixels of the ``ignore`` materials set to the ignore index,
+    everything else as ``benchmarks/retrain_spread.py`` does (the same seeds, so each result pairs with
+    that script's plain variant of the run on the same set and seed); results in its folder, as variant
+    ``ignore_<materials>``."""
+    from omegaconf import OmegaConf
+
+    from ippal.config.params import typed_section
+    from ippal.uav.camera import Camera, CameraConfig
+    from ippal.world.synthetic.materials import Material
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import retrain_spread
+
+    params = OmegaConf.load(run / "params.yaml")
+    worlds = material_worlds(params, run)
+    camera = Camera(typed_section(params, "uav.camera", CameraConfig))
+    ids = [int(Material[m]) for m in ignore]
+
+    def without(labelled):
+        materials = set_materials(labelled, worlds, camera)
+        labels = labelled.labels.copy()
+        labels[np.isin(materials, ids)] = int(labelled.meta["classes"].get("ignore_index", 255))
+        return replace(labelled, labels=labels)
+
+    variant = "ignore_" + "_".join(m.lower() for m in ignore)
+    what = f"pixels of {', '.join(ignore)} ignored"
+    retrain_spread.measure(run, variant, [], iterations, seeds, relabel=(what, without))
+
+
 def table(rows: list[dict]) -> str:
     """Markdown: one line per model, then the test set's own composition."""
     head = (
@@ -204,9 +239,24 @@ def table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", type=Path, help="the working copy of a finished synthetic run (params.yaml, data/)")
-    parser.add_argument("--json", type=Path, required=True, help="results file: written with --run, read without")
+    parser.add_argument("--json", type=Path, help="results file: written with --run, read without")
+    parser.add_argument(
+        "--control",
+        nargs="+",
+        metavar="MATERIAL",
+        help="instead: re-train --iterations of --run with these materials' pixels ignored (MEADOW CROP)",
+    )
+    parser.add_argument("--iterations", type=int, nargs="+", default=[1])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
+    if args.control:
+        if args.run is None:
+            parser.error("--control re-trains the sets of --run")
+        control(args.run.resolve(), args.control, args.iterations, args.seeds)
+        return
+    if args.json is None:
+        parser.error("--json is required (the results file)")
     if args.run is not None:
         from ippal.core.atomic import atomic_write_text
 

@@ -5,7 +5,9 @@ Re-trains the labelled sets of a finished run (``data/labelled/labelled_ii`` of 
 config (the run's ``train`` section with ``key=value`` overrides), and evaluates each network on the
 test set with one pass (``deterministic``, the study evaluator) and with MC dropout (T = 8). One JSON per
 (variant, iteration, seed) in ``docs/benchmarks/retrain_spread/<variant>/``; a finished one is never run
-again, so an interrupted measurement resumes.
+again, so an interrupted measurement resumes. A variant may instead re-train the same images with other
+labels (``measure``'s ``relabel``, e.g. ``benchmarks/clutter_materials.py --control``): its records say so
+(``labels``) and it pairs with the plain variant like an override, never standing in for it.
 
 Without ``--variant`` the script prints, from the committed files only, per variant: per iteration the
 mean test mIoU with its 95 % t-interval and the standard deviation over seeds, and the superset losses:
@@ -35,6 +37,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from ippal.core.imageset import ImageSet
     from ippal.pipeline.layout import Layout
 
@@ -44,8 +48,18 @@ DROP = 0.02
 logger = logging.getLogger("retrain_spread")
 
 
-def measure(run: Path, variant: str, overrides: list[str], iterations: list[int], seeds: list[int]) -> None:
-    """Re-train and evaluate every missing (iteration, seed) of ``variant``; write one JSON each."""
+def measure(
+    run: Path,
+    variant: str,
+    overrides: list[str],
+    iterations: list[int],
+    seeds: list[int],
+    relabel: tuple[str, Callable[[ImageSet], ImageSet]] | None = None,
+) -> None:
+    """Re-train and evaluate every missing (iteration, seed) of ``variant``; write one JSON each.
+
+    ``relabel``: (what it does, a function that changes a labelled set's labels before training), for a
+    variant that re-trains the same images with other labels; recorded as ``labels``."""
     import yaml
     from omegaconf import OmegaConf
 
@@ -78,6 +92,8 @@ def measure(run: Path, variant: str, overrides: list[str], iterations: list[int]
             _add_class_share(target, layout, iteration, labelled_md5)
             continue
         labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
+        if relabel is not None:
+            labelled = relabel[1](labelled)
         classes = labelled.meta["classes"]["names"]
         checkpoint = load_checkpoint(layout.model(0) / "model.pt", network_spec(params), classes)
         result = fit(
@@ -93,6 +109,7 @@ def measure(run: Path, variant: str, overrides: list[str], iterations: list[int]
         record = {
             "variant": variant,
             "overrides": overrides,
+            **({"labels": relabel[0]} if relabel is not None else {}),
             "iteration": iteration,
             "seed": seed,
             "labelled_images": len(labelled),
@@ -197,8 +214,10 @@ def _by_set_and_seed(by_iteration: dict[int, dict[int, dict]]) -> dict[tuple[str
 
 
 def overrides_of(by_iteration: dict[int, dict[int, dict]]) -> list[str]:
-    """The overrides one variant was measured with (the same in each of its records)."""
-    return next(iter(next(iter(by_iteration.values())).values()))["overrides"]
+    """What one variant changed (the same in each of its records): its params overrides, and ``labels: ...``
+    where it re-trained the sets with other labels."""
+    first = next(iter(next(iter(by_iteration.values())).values()))
+    return [*first["overrides"], *([f"labels: {first['labels']}"] if first.get("labels") else [])]
 
 
 def reference_of(variant: str, data: dict[str, dict[int, dict[int, dict]]]) -> str | None:

@@ -48,6 +48,25 @@ def test_a_variant_is_paired_with_the_plain_variant_of_its_own_labelled_sets() -
     assert sorted(pairs) == [("n1", 0), ("n1", 1), ("n2", 0)]
 
 
+def test_a_variant_with_other_labels_is_not_a_plain_variant() -> None:
+    """Re-training the same sets with some pixels ignored keeps their md5 and no overrides: it pairs with the
+    plain variant and is never taken as one."""
+    sets = {1: "s1", 2: "s2"}
+    relabelled = _variant({1: [0.6, 0.6], 2: [0.6, 0.6]}, sets, [])
+    for runs in relabelled.values():
+        for record in runs.values():
+            record["labels"] = "pixels of MEADOW, CROP ignored"
+    data = {
+        "default_run": _variant({1: [0.5, 0.5]}, sets, []),
+        "ignore_meadow_crop": relabelled,
+        "steps600": _variant({1: [0.55, 0.55], 2: [0.55, 0.55]}, sets, ["train.max_steps=600"]),
+    }
+    assert bench.overrides_of(relabelled) == ["labels: pixels of MEADOW, CROP ignored"]
+    assert bench.reference_of("ignore_meadow_crop", data) == "default_run"
+    # The relabelled variant shares 4 (set, seed) pairs with steps600, default_run only 2: still no reference.
+    assert bench.reference_of("steps600", data) == "default_run"
+
+
 def test_class_share_counts_labelled_pixels_only() -> None:
     labels = np.array([[[0, 0, 1, 255]], [[2, 255, 0, 0]]], np.uint8)  # 6 labelled pixels: 4 x 0, 1 x 1, 1 x 2
     images = np.zeros((2, 1, 4, 3), np.uint8)
