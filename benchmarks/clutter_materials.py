@@ -11,7 +11,8 @@ classes of those materials are the run's labels), crops them at every image's re
 does, and reports, for model i:
 
 * the labelled set it was trained on (the pre-training set for model 0, ``labelled_{i-1}`` after): its
-  images, clutter's share of the labelled pixels, and each material's share of those clutter pixels;
+  images, clutter's share of the labelled pixels, each clutter material's share of those clutter pixels,
+  and every material's share of the labelled pixels;
 * on the test set (one deterministic pass of the run's own ``model_i``): clutter's IoU and, per clutter
   material, its recall (the share of that material's test pixels predicted as clutter) and what the
   network predicts there most often instead.
@@ -20,8 +21,9 @@ With ``--control MATERIAL ...`` it re-trains labelled sets instead with those ma
 (results and tables: ``benchmarks/retrain_spread.py``, variant ``ignore_<materials>``).
 
 Usage:
-    python benchmarks/clutter_materials.py --run <a finished default run> --json docs/benchmarks/clutter_materials.json
-    python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials.json   # the table only
+    python benchmarks/clutter_materials.py --run <a finished default run> --json docs/benchmarks/clutter_materials/default_run.json
+    python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/default_run.json   # the table only
+    python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/     # one line per run
     python benchmarks/clutter_materials.py --run <run> --control MEADOW CROP --iterations 1 --seeds 0 1 2 3 4
 """
 
@@ -39,8 +41,6 @@ import numpy as np
 logger = logging.getLogger("clutter_materials")
 
 CLUTTER_MATERIALS = ("WATER", "SOIL", "CLUTTER_OBJECT")
-LOW_VEGETATION = ("GRASS", "MEADOW", "CROP")
-"""Low vegetation's materials: each one's share of a set's labelled pixels is recorded beside clutter's."""
 
 
 def material_worlds(params, run: Path) -> dict[str, object]:
@@ -141,9 +141,7 @@ def measure(run: Path) -> list[dict]:
             "trained_on": trained_on.name,
             "images": len(labelled),
             "clutter_share": float((labelled.labels[known] == CLUTTER).mean()),
-            "pixel_share": {
-                m: float((materials[known] == int(Material[m])).mean()) for m in (*CLUTTER_MATERIALS, *LOW_VEGETATION)
-            },
+            "pixel_share": {m.name: float((materials[known] == int(m)).mean()) for m in Material},
             "clutter_pixels": int(in_clutter.size),
             "material_share": shares(in_clutter, clutter),
             "test_clutter_iou": float((truth & guess).sum() / max(int(((truth | guess) & valid).sum()), 1)),
@@ -206,7 +204,7 @@ def table(rows: list[dict]) -> str:
     """Markdown: one line per model, then the test set's own composition."""
     head = (
         "| model | trained on (images) | clutter share | of it: water / soil / objects | "
-        "soil / meadow + crop (% of pixels) | test clutter IoU | "
+        "soil / meadow + crop / track (% of pixels) | test clutter IoU | "
         "test recall: water / soil / objects | predicted instead: water / soil / objects |"
     )
     lines = [head, "|---" * 8 + "|"]
@@ -221,7 +219,7 @@ def table(rows: list[dict]) -> str:
         vegetation = 100 * (pixels["MEADOW"] + pixels["CROP"])
         lines.append(
             f"| {r['model']} | {r['trained_on']} ({r['images']}) | {r['clutter_share']:.3f} | {shares} | "
-            f"{100 * pixels['SOIL']:.2f} / {vegetation:.1f} | "
+            f"{100 * pixels['SOIL']:.2f} / {vegetation:.1f} / {100 * pixels['TRACK']:.1f} | "
             f"{r['test_clutter_iou']:.3f} | {recall} | {instead} |"
         )
     models = [r for r in rows if r["model"] is not None]
@@ -236,10 +234,32 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def summary(runs: dict[str, list[dict]]) -> str:
+    """Markdown: one line per run (name: its rows) with soil's test recall, its Pearson r with clutter's IoU,
+    and what soil is predicted as where it is missed, over the run's re-trained models (1-10)."""
+    lines = [
+        "| run | test clutter IoU (min-max) | soil recall (min-max) | r(clutter IoU, soil recall) "
+        "| soil predicted instead |",
+        "|---|---|---|---|---|",
+    ]
+    for name, rows in runs.items():
+        models = [r for r in rows if r["model"]]
+        iou = [r["test_clutter_iou"] for r in models]
+        soil = [r["test_recall"]["SOIL"] for r in models]
+        instead = sorted({r["test_instead"]["SOIL"] for r in models})
+        lines.append(
+            f"| {name} | {min(iou):.2f}-{max(iou):.2f} | {min(soil):.2f}-{max(soil):.2f} | "
+            f"{np.corrcoef(iou, soil)[0, 1]:+.2f} | {', '.join(instead)} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--run", type=Path, help="the working copy of a finished synthetic run (params.yaml, data/)")
-    parser.add_argument("--json", type=Path, help="results file: written with --run, read without")
+    parser.add_argument(
+        "--json", type=Path, help="results file: written with --run, read without (a folder: one line per file)"
+    )
     parser.add_argument(
         "--control",
         nargs="+",
@@ -261,6 +281,10 @@ def main(argv: list[str] | None = None) -> None:
         from ippal.core.atomic import atomic_write_text
 
         atomic_write_text(args.json, json.dumps(measure(args.run.resolve()), indent=2) + "\n")
+    elif args.json.is_dir():
+        runs = {f.stem: json.loads(f.read_text()) for f in sorted(args.json.glob("*.json"))}
+        sys.stdout.write(summary(runs) + "\n")
+        return
     elif not args.json.is_file():
         raise SystemExit(f"{args.json}: not found (measure it first with --run)")
     sys.stdout.write(table(json.loads(args.json.read_text())) + "\n")
