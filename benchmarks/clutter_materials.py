@@ -21,7 +21,7 @@ With ``--control MATERIAL ...`` it re-trains labelled sets instead with those ma
 (results and tables: ``benchmarks/retrain_spread.py``, variant ``ignore_<materials>``).
 
 Usage:
-    python benchmarks/clutter_materials.py --run <a finished default run> --json docs/benchmarks/clutter_materials/default_run.json
+    python benchmarks/clutter_materials.py --run <run> --json docs/benchmarks/clutter_materials/default_run.json
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/default_run.json   # the table only
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/     # one line per run
     python benchmarks/clutter_materials.py --run <run> --control MEADOW CROP --iterations 1 --seeds 0 1 2 3 4
