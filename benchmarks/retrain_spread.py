@@ -87,7 +87,9 @@ def measure(
     out_dir.mkdir(parents=True, exist_ok=True)
     for iteration, seed in itertools.product(iterations, seeds):
         target = out_dir / f"i{iteration:02d}_s{seed}.json"
-        labelled_md5 = _lock_md5(lock, f"data/labelled/labelled_{iteration:02d}")
+        labelled_md5 = _lock_md5(lock, f"data/labelled/labelled_{iteration:02d}") or _files_md5(
+            layout.labelled(iteration)
+        )
         if target.exists():
             _add_class_share(target, layout, iteration, labelled_md5)
             continue
@@ -158,6 +160,18 @@ def _add_class_share(target: Path, layout: Layout, iteration: int, labelled_md5:
         return
     record["labelled_class_share"] = class_share(ImageSet.load(layout.labelled(iteration), require_labels=True))
     atomic_write_text(target, json.dumps(record, indent=2, sort_keys=True) + "\n")
+
+
+def _files_md5(folder: Path) -> str:
+    """``files:<md5>`` of a labelled set's files (names and bytes, in name order): its identity in a run
+    without a ``dvc.lock`` (a sweep job's folder), where DVC's own md5 is not recorded."""
+    import hashlib
+
+    digest = hashlib.md5()
+    for path in sorted(p for p in folder.iterdir() if p.is_file()):
+        digest.update(path.name.encode() + b"\0")
+        digest.update(path.read_bytes())
+    return "files:" + digest.hexdigest()
 
 
 def _lock_md5(lock: dict, path: str) -> str | None:

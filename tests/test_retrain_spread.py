@@ -73,3 +73,15 @@ def test_class_share_counts_labelled_pixels_only() -> None:
     meta = {"classes": {"names": ["a", "b", "c"], "ignore_index": 255}}
     labelled = ImageSet(images, labels=labels, meta=meta)
     assert bench.class_share(labelled) == pytest.approx({"a": 4 / 6, "b": 1 / 6, "c": 1 / 6}, abs=1e-6)  # 6 decimals
+
+
+def test_a_labelled_set_without_a_dvc_lock_is_named_by_its_files(tmp_path) -> None:
+    """In a sweep job's folder (no dvc.lock) a set's md5 comes from its files, so re-trainings of one set
+    still pair; another label makes another set."""
+    labels = np.zeros((2, 8, 8), np.uint8)
+    ImageSet(np.zeros((2, 8, 8, 3), np.uint8), labels).save(tmp_path / "a")
+    ImageSet(np.zeros((2, 8, 8, 3), np.uint8), labels.copy()).save(tmp_path / "b")
+    labels[0, 0, 0] = 1
+    ImageSet(np.zeros((2, 8, 8, 3), np.uint8), labels).save(tmp_path / "c")
+    a, b, c = (bench._files_md5(tmp_path / name) for name in "abc")
+    assert a == b and a != c and a.startswith("files:")
