@@ -45,7 +45,9 @@ logger = logging.getLogger("benchmarks.platform_replicates")
 SUPERSEDED = Path("docs/benchmarks/platform_replicates/superseded")
 """``<study>/jobs/*.json``: records that a study's re-run on another platform replaced in ``docs/studies`` (the
 same job has the same record name), kept so that they still pair with the re-run: the synthetic labelling
-study's 30 jobs of the Xeon (2026-12-15), run again on the AVX2 AMD EPYC from 2026-12-24."""
+study's 30 jobs of the Xeon (2026-12-15), run again on the AVX2 AMD EPYC from 2026-12-24, and the dubai
+labelling study's 42 jobs of the AVX2 AMD EPYC (seeds 0-2; its seeds 1-2 run again on the family-26 AVX-512
+AMD EPYC from 2026-12-24; seed 0's 18 are kept too, so that the folder holds that run whole)."""
 
 
 def _record_paths(roots: Sequence[Path]) -> list[tuple[str, JobRecord]]:

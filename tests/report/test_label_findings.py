@@ -128,3 +128,27 @@ def test_labelling_md_quotes_the_xeon_runs_numbers_its_records_give():
     gap = {r["label"]: r["final_miou"]["mean"] for r in targets["T2"]}
     cmaes, coverage = gap["cmaes: uncertainty vs random pixels"], gap["coverage: uncertainty vs random pixels"]
     assert f"means {cmaes:.3f} with CMA-ES and {coverage:.3f} with coverage" in page
+
+
+def test_labelling_md_quotes_the_dubai_avx2_runs_numbers_its_records_give():
+    """docs/labelling.md's dubai ablation section quotes the whole-chain T1 reference ratios and T2 gaps of
+    the jobs that ablation re-trained (the AVX2 AMD EPYC's seeds 0-2, kept apart once seeds 1-2 ran again on
+    another machine): those quotes must be what those records give."""
+    from pathlib import Path
+
+    from ippal.report.records import load_records
+
+    root = Path(__file__).resolve().parents[2]
+    records = load_records(root / "docs/benchmarks/platform_replicates/superseded/study_labelling_dubai")
+    assert {r.platform_key for r in records} == {"99c97a2bcf47"} and len(records) == 42
+    targets = label_targets(records)
+    page = " ".join((root / "docs" / "labelling.md").read_text().split())
+    ratio = {r["label"]: r["miou_ratio"]["mean"] for r in targets["T1_reference"]}
+    cmaes, coverage = ratio["cmaes: random alone vs dense"], ratio["coverage: random alone vs dense"]
+    assert f"random alone reaches {cmaes:.2f} and {coverage:.2f} of dense" in page
+    gap = {r["label"]: r for r in targets["T2"]}
+    final = [gap[f"{p}: uncertainty vs random pixels"]["final_miou"]["mean"] for p in ("cmaes", "coverage")]
+    auc = [gap[f"{p}: uncertainty vs random pixels"]["auc_miou"]["mean"] for p in ("cmaes", "coverage")]
+    # the page writes negative numbers with the minus sign
+    assert f"{final[0]:.3f} with CMA-ES and {final[1]:.3f} with coverage".replace("-0.", "−0.") in page
+    assert f"over labelled pixels {auc[0]:.3f} and {auc[1]:.3f}".replace("-0.", "−0.") in page
