@@ -64,3 +64,40 @@ def test_the_legacy_platform_is_no_measured_machine_and_labels_name_the_cpu(tmp_
     assert platform.label(None) == "not recorded"
     here = platform.fingerprint()
     assert platform.here() == platform.key(here) and here["torch"].startswith("2.")
+
+
+def _committed_records():
+    from ippal.report.records import load_record
+
+    root = Path(__file__).resolve().parents[2] / "docs"
+    paths = [*root.glob("studies/*/jobs/*.json"), *root.glob("benchmarks/platform_replicates/superseded/*/jobs/*.json")]
+    return [load_record(path) for path in sorted(paths)]
+
+
+def test_platforms_measured_to_compute_the_same_bits_count_as_one_and_no_other_is_merged():
+    by_raw = {platform.raw_key(r.platform): r.platform for r in _committed_records() if r.platform is not None}
+    for alias, canonical in platform.SAME_RESULTS.items():
+        assert alias in by_raw and canonical in by_raw and alias != canonical
+        assert platform.key(by_raw[alias]) == platform.key(by_raw[canonical]) == canonical
+        assert canonical not in platform.SAME_RESULTS  # one step: a canonical key is never an alias
+    others = [p for raw, p in by_raw.items() if raw not in platform.SAME_RESULTS]
+    assert len({platform.key(p) for p in others}) == len(others)  # every other platform keeps its own key
+    assert platform.key(None) is None and platform.raw_key(None) is None
+
+
+def test_every_committed_pair_of_one_config_on_two_merged_platforms_has_identical_results():
+    """The evidence :data:`SAME_RESULTS` rests on, re-checked on every committed record: two records of one
+    config (its identity fields) made on two platforms that count as one give the same metrics, every field
+    of every iteration. At least two such pairs exist for each merge."""
+    records = _committed_records()
+    for alias, canonical in platform.SAME_RESULTS.items():
+        made = {raw: [r for r in records if platform.raw_key(r.platform) == raw] for raw in (alias, canonical)}
+        pairs = [
+            (a, b)
+            for a in made[alias]
+            for b in made[canonical]
+            if sorted(a.config.items(), key=str) == sorted(b.config.items(), key=str)
+        ]
+        assert len(pairs) >= 2, alias
+        for a, b in pairs:
+            assert a.rows == b.rows, (a.name, b.name)

@@ -105,12 +105,34 @@ def fingerprint() -> dict[str, Any]:
     return out
 
 
-def key(platform: dict[str, Any] | None) -> str | None:
+SAME_RESULTS: dict[str, str] = {
+    "71d4a4af7d0f": "17699f3c6ab9",
+}
+"""Platforms measured to compute the same bits, each :func:`raw_key` -> the key it is counted as.
+
+``71d4a4af7d0f``, an AMD EPYC of family 26 model 2 with AVX-512 (2026-12-24), is ``17699f3c6ab9``, an AMD
+EPYC of family 25 model 17 with the same :data:`ISA_FLAGS` (2026-12-21/22): the dubai world's seed-2
+pre-training (two threads) and both of its dense-label CMA-ES and coverage chains (one thread each: ten
+missions with MC-dropout BALD, labels, re-trainings, the evaluations) gave identical metrics, every field
+of every iteration (``study_labelling_dubai`` against ``study_acquisition_dubai``; a test checks every
+such pair of committed records). Two CPU models are only merged on such a measurement: the same flags
+alone do not prove it (oneDNN also sizes its blocks by the caches)."""
+
+
+def raw_key(platform: dict[str, Any] | None) -> str | None:
     """12 hex digits of SHA-256 over the :data:`KEY_FIELDS` of ``platform``; None for None (not recorded)."""
     if platform is None:
         return None
     text = json.dumps({k: platform.get(k) for k in KEY_FIELDS}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def key(platform: dict[str, Any] | None) -> str | None:
+    """The platform ``platform`` counts as: its :func:`raw_key`, or the key :data:`SAME_RESULTS` merges it
+    into; None for None (not recorded). Two jobs pair, resume and copy each other's results only when their
+    keys are equal."""
+    raw = raw_key(platform)
+    return SAME_RESULTS.get(raw, raw) if raw is not None else None
 
 
 def here() -> str:

@@ -25,7 +25,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from ippal.config.platform import LEGACY, fingerprint, here, label
+from ippal.config.platform import LEGACY, fingerprint, here, label, raw_key
 from ippal.core.errors import DataError, IppalError
 from ippal.core.jsonio import read_json, write_json
 from ippal.report.records import JOB_RECORD, PLATFORM_KEY
@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     configure_logging()
     try:
         if args.command == "show":
-            sys.stdout.write(json.dumps({"key": here(), **fingerprint()}, indent=2) + "\n")
+            mine = fingerprint()
+            sys.stdout.write(json.dumps({"key": here(), "raw_key": raw_key(mine), **mine}, indent=2) + "\n")
         elif args.command == "legacy":
             stamp_legacy(args.root)
         else:
