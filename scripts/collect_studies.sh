@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Collect the finished jobs of every study sweep under SWEEPS into this checkout's docs/studies/<study>/jobs,
+# rebuild the reports and findings from the records, and commit those files alone; then again every
+# INTERVAL seconds (0: once). Run it beside a study queue so that a session or machine that ends loses at
+# most INTERVAL seconds of finished jobs, and so that every commit it makes is consistent (records and the
+# reports they give). It commits nothing else; an uncommitted edit of a study report is undone (reports are
+# rebuilt from the records), other changes in the checkout stay as they are.
+#
+#   bash scripts/collect_studies.sh /work/study/sweeps 600 &   # the queue's sweeps, every 10 minutes
+#   bash scripts/collect_studies.sh sweeps                     # once
+set -euo pipefail
+cd "$(dirname "$0")/.."
+sweeps="${1:-sweeps}"
+interval="${2:-0}"
+[[ -d "$sweeps" ]] || { echo "collect_studies: no sweeps folder $sweeps" >&2; exit 2; }
+[[ "$interval" =~ ^[0-9]+$ ]] || { echo "collect_studies: INTERVAL=$interval: expected whole seconds >= 0" >&2; exit 2; }
+# shellcheck disable=SC1091
+. .venv/bin/activate
+export OMP_NUM_THREADS=1 IPPAL_PROGRESS=0 MLFLOW_DISABLE_TELEMETRY=true DO_NOT_TRACK=true DVC_NO_ANALYTICS=1
+while true; do
+    for sweep in "$sweeps"/study_*/; do
+        [[ -d "$sweep" ]] || continue
+        name="$(basename "$sweep")"
+        python -m ippal.report.study --collect "$sweep" "docs/studies/$name" > /dev/null 2>&1 || true
+    done
+    git add docs/studies/*/jobs/*.json
+    if git diff --cached --quiet -- docs/studies; then
+        git checkout -q -- 'docs/studies/*/report*'  # a collect rebuilds its study's report: nothing new
+    else
+        n="$(git diff --cached --name-only -- docs/studies | wc -l)"
+        python -m ippal.report.study --all docs/studies > /dev/null
+        for study in docs/studies/study_labelling*/; do
+            python -m ippal.report.study --cost pixels "$study" > /dev/null
+        done
+        reports=(docs/studies/*/report* docs/findings.md docs/findings.json docs/planning.md)
+        git add "${reports[@]}"
+        git commit -q -m "study records: $n collected from $sweeps ($(date +%H:%M)), reports rebuilt" \
+            -- docs/studies/*/jobs "${reports[@]}"
+        echo "$(date +%H:%M) committed $n records"
+    fi
+    [[ "$interval" -gt 0 ]] || break
+    sleep "$interval"
+done
