@@ -152,3 +152,25 @@ def test_labelling_md_quotes_the_dubai_avx2_runs_numbers_its_records_give():
     # the page writes negative numbers with the minus sign
     assert f"{final[0]:.3f} with CMA-ES and {final[1]:.3f} with coverage".replace("-0.", "−0.") in page
     assert f"over labelled pixels {auc[0]:.3f} and {auc[1]:.3f}".replace("-0.", "−0.") in page
+
+
+def test_labelling_md_states_the_verdicts_the_committed_findings_give():
+    """docs/labelling.md's outcome: T1 met by no comparison and no T2 comparison above 0, on both worlds;
+    T2 below with CMA-ES alone on the synthetic world and with both coverage comparisons on dubai."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    data = json.loads((root / "docs" / "findings.json").read_text())["labelling"]
+    page = " ".join((root / "docs" / "labelling.md").read_text().split())
+    assert "**T1 is met by no comparison on either world**" in page and "**T2 is not supported**" in page
+    for world in ("synthetic", "dubai"):
+        assert data[world]["jobs"] == 54
+        assert all(r["result"] != "met" for r in data[world]["T1"]), world
+        assert all(r["result"] != "above" for r in data[world]["T2"]), world
+    below = {w: sorted(r["label"] for r in data[w]["T2"] if r["result"] == "below") for w in ("synthetic", "dubai")}
+    assert below == {
+        "synthetic": ["cmaes: uncertainty vs random pixels"],
+        "dubai": ["coverage + pseudo labels: uncertainty vs random pixels", "coverage: uncertainty vs random pixels"],
+    }
+    reference = {r["label"]: r["result"] for r in data["dubai"]["T1_reference"]}
+    assert reference["coverage: random alone vs dense"] == "met"
