@@ -21,7 +21,9 @@ while true; do
     for sweep in "$sweeps"/study_*/; do
         [[ -d "$sweep" ]] || continue
         name="$(basename "$sweep")"
-        python -m ippal.report.study --collect "$sweep" "docs/studies/$name" > /dev/null 2>&1 || true
+        # a sweep with no finished job yet is not an error here; anything else is reported and skipped
+        python -m ippal.report.study --collect "$sweep" "docs/studies/$name" > /dev/null \
+            || echo "collect_studies: $sweep not collected (its error above)" >&2
     done
     git add docs/studies/*/jobs/*.json
     if git diff --cached --quiet -- docs/studies; then
