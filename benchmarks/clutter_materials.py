@@ -1,5 +1,5 @@
 """Which materials the clutter class holds, per labelled set and in the test set, and which of them each
-network finds (the synthetic world only).
+network finds, and in which districts (the synthetic world only).
 
 On the synthetic world one class, clutter, is three materials: water, soil and clutter objects
 (``ippal.world.synthetic.materials``). The re-training spread showed that clutter's test IoU decides the
@@ -15,7 +15,9 @@ does, and reports, for model i:
   and every material's share of the labelled pixels;
 * on the test set (one deterministic pass of the run's own ``model_i``): clutter's IoU and, per clutter
   material, its recall (the share of that material's test pixels predicted as clutter) and what the
-  network predicts there most often instead.
+  network predicts there most often instead;
+* where the soil lies: the districts (``World.regions``) of the labelled set's soil pixels and of the test
+  set's, and soil's test recall per district (records measured before this field show no district table).
 
 With ``--control MATERIAL ...`` it re-trains labelled sets instead with those materials' pixels ignored
 (results and tables: ``benchmarks/retrain_spread.py``, variant ``ignore_<materials>``).
@@ -85,6 +87,29 @@ def set_materials(image_set, worlds: dict[str, object], camera) -> np.ndarray:
     return out
 
 
+def set_districts(image_set, worlds: dict[str, object], camera) -> np.ndarray:
+    """(N, H, W) district index (into the world's ``region_names``) under every pixel of ``image_set``,
+    cropped as :func:`set_materials` crops the materials (the world's ``regions`` map in place of its labels)."""
+    from ippal.labelling.oracle import world_labels
+
+    names = [r.get("world", "world") for r in image_set.records]
+    out = np.zeros(image_set.labels.shape, np.uint8)
+    for name in dict.fromkeys(names):
+        rows = [i for i, n in enumerate(names) if n == name]
+        world = worlds[name]
+        out[rows] = world_labels(image_set.subset(rows), replace(world, labels=world.regions), camera)
+    return out
+
+
+def district_shares(districts: np.ndarray, region_names: tuple[str, ...]) -> dict[str, float]:
+    """Each district's share of ``districts`` (the district indices of some pixels), districts with none left
+    out; empty where there are no pixels."""
+    if not districts.size:
+        return {}
+    counts = np.bincount(districts.ravel(), minlength=len(region_names)) / districts.size
+    return {region_names[i]: float(c) for i, c in enumerate(counts) if c > 0}
+
+
 def shares(materials: np.ndarray, ids: list[int]) -> dict[str, float]:
     """Each clutter material's share of ``materials`` (the material ids of clutter pixels); 0 where none."""
     return {
@@ -114,6 +139,9 @@ def measure(run: Path) -> list[dict]:
     worlds = material_worlds(params, run)
     test = ImageSet.load(layout.set("test"), require_labels=True)
     test_materials = set_materials(test, worlds, camera)
+    test_districts = set_districts(test, worlds, camera)
+    region_names = worlds["world"].region_names
+    test_soil = test_materials == int(Material.SOIL)
     names = test.meta["classes"]["names"]
     ignore = int(test.meta["classes"].get("ignore_index", 255))
     clutter = [int(Material[m]) for m in CLUTTER_MATERIALS]
@@ -122,6 +150,7 @@ def measure(run: Path) -> list[dict]:
         trained_on = layout.set("pretrain") if index == 0 else layout.labelled(index - 1)
         labelled = ImageSet.load(trained_on, require_labels=True)
         materials = set_materials(labelled, worlds, camera)
+        districts = set_districts(labelled, worlds, camera)
         known = labelled.labels != ignore
         in_clutter = materials[known & (labelled.labels == CLUTTER)]
         checkpoint = load_checkpoint(layout.model(index) / "model.pt", network_spec(params), names)
@@ -147,6 +176,11 @@ def measure(run: Path) -> list[dict]:
             "test_clutter_iou": float((truth & guess).sum() / max(int(((truth | guess) & valid).sum()), 1)),
             "test_recall": {},
             "test_instead": {},
+            "soil_by_district": district_shares(districts[known & (materials == int(Material.SOIL))], region_names),
+            "test_soil_recall_by_district": {
+                region_names[d]: float(guess[test_soil & (test_districts == d)].mean())
+                for d in np.unique(test_districts[test_soil])
+            },
         }
         for name, material in zip(CLUTTER_MATERIALS, clutter, strict=True):
             under = test_materials == material
@@ -165,6 +199,7 @@ def measure(run: Path) -> list[dict]:
             "clutter_share": float((test.labels[test.labels != ignore] == CLUTTER).mean()),
             "clutter_pixels": int(test_clutter.size),
             "material_share": shares(test_clutter, clutter),
+            "soil_by_district": district_shares(test_districts[test_soil], region_names),
         }
     )
     return rows
@@ -231,6 +266,32 @@ def table(rows: list[dict]) -> str:
         "",
         f"Pearson r of test clutter IoU with each material's test recall over the {len(models)} models: {rs}.",
     ]
+    if "soil_by_district" in rows[0]:
+        lines += ["", district_table(rows)]
+    return "\n".join(lines)
+
+
+def _by_share(values: dict[str, float]) -> str:
+    return ", ".join(f"{k} {v:.2f}" for k, v in sorted(values.items(), key=lambda kv: -kv[1])) or "none"
+
+
+def district_table(rows: list[dict]) -> str:
+    """Markdown: per model, the districts its labelled soil pixels lie in (shares) and its test recall of soil
+    per district; last, the districts of the test set's soil pixels."""
+    lines = [
+        "| model | trained on (images) | soil (% of pixels) | its districts (share of its soil) "
+        "| test soil recall per district |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r["model"] is None:
+            lines.append(f"| test set | ({r['images']}) | | {_by_share(r['soil_by_district'])} | |")
+            continue
+        recall = ", ".join(f"{k} {v:.2f}" for k, v in sorted(r["test_soil_recall_by_district"].items()))
+        lines.append(
+            f"| {r['model']} | {r['trained_on']} ({r['images']}) | {100 * r['pixel_share']['SOIL']:.2f} | "
+            f"{_by_share(r['soil_by_district'])} | {recall} |"
+        )
     return "\n".join(lines)
 
 

@@ -66,3 +66,27 @@ def test_shares_of_the_clutter_materials() -> None:
     shares = bench.shares(np.array([water, water, soil, objects], np.uint8), [water, soil, objects])
     assert shares == {"WATER": 0.5, "SOIL": 0.25, "CLUTTER_OBJECT": 0.25}
     assert bench.shares(np.array([], np.uint8), [water, soil, objects]) == dict.fromkeys(shares, 0.0)
+
+
+def test_districts_under_a_set_are_the_worlds_regions_at_each_pose(tiny) -> None:
+    worlds, camera = tiny
+    flight = worlds["world"]
+    real = type(flight)(flight.image, class_lut()[flight.labels], flight.gsd_m, flight.classes, flight.name)
+    z = camera.config.altitude_m
+    poses = [[40.0, 40.0, z], [100.0, 60.0, z], [60.0, 120.0, z], [150.0, 150.0, z]]
+    image_set = _captured(real, camera, poses, "world")
+    districts = bench.set_districts(image_set, worlds, camera)
+    assert districts.shape == image_set.labels.shape
+    h, w = image_set.image_size
+    for image, pose in zip(districts, image_set.poses, strict=True):
+        row, col = int(pose[1] / flight.gsd_m), int(pose[0] / flight.gsd_m)
+        assert image[h // 2, w // 2] == flight.regions[row, col], "the district at the footprint's centre"
+        assert set(np.unique(image)) <= set(np.unique(flight.regions))
+    assert len(np.unique(districts)) > 1, "the poses span several districts"
+
+
+def test_district_shares() -> None:
+    names = ("old_town", "suburb", "fields")
+    shares = bench.district_shares(np.array([2, 2, 2, 0], np.uint8), names)
+    assert shares == {"fields": 0.75, "old_town": 0.25}
+    assert bench.district_shares(np.array([], np.uint8), names) == {}

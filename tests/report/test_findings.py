@@ -316,3 +316,37 @@ def test_a_bad_record_or_folder_is_named(tmp_path):
     (tmp_path / "study_mapping" / "jobs" / "x.json").write_text(json.dumps({"config": {}, "iterations": []}))
     with pytest.raises(DataError, match=r"x\.json: 'config' must hold"):
         findings.findings(tmp_path)
+
+
+def test_where_the_difference_comes_from_class_by_class(tmp_path):
+    """Treatment and reference differ in one class only: that class's share is the whole Δ AUC mIoU, the other's is
+    0, and the shares sum to Δ AUC mIoU (mIoU the plain mean of the two classes' IoU)."""
+    folder = tmp_path / "study_planners" / "jobs"
+    folder.mkdir(parents=True)
+    water = {"coverage": [(0.2, 0.3), (0.1, 0.3), (0.2, 0.2)], "cmaes": [(0.5, 0.7), (0.3, 0.6), (0.6, 0.6)]}
+    for planner, curves in water.items():
+        for seed, (w50, w100) in enumerate(curves):
+            rows = []
+            for k, (x, w) in enumerate(zip((0, 50, 100), (0.1, w50, w100), strict=True)):
+                ious = {"land": 0.6 + 0.01 * seed, "water": w}
+                rows.append(
+                    {"iteration": k, "labelled_images": x, "miou": sum(ious.values()) / 2, "per_class_iou": ious}
+                )
+            name = f"{planner}-bald_mc-synthetic-s{seed}"
+            config = {"planner": planner, "acquisition": "bald_mc", "dataset": "synthetic", "seed": seed}
+            (folder / f"{name}.json").write_text(json.dumps({"config": config, "iterations": rows, "job": name}))
+    result = by_label(findings.findings(tmp_path)["worlds"]["synthetic"]["C1"])["cmaes vs coverage"]
+    shares = result["auc_miou_by_class"]
+    assert shares["land"]["mean"] == pytest.approx(0.0) and shares["land"]["n"] == 3
+    # water's AUC over [0, 100]: (0.1 + 2 w50 + w100) / 4; its share is half of the paired difference
+    expected = [
+        ((2 * t[0] + t[1]) - (2 * r[0] + r[1])) / 4 / 2 for t, r in zip(water["cmaes"], water["coverage"], strict=True)
+    ]
+    assert shares["water"]["mean"] == pytest.approx(sum(expected) / 3)
+    assert shares["water"]["half"] == pytest.approx(ci(expected)[1])
+    assert shares["water"]["mean"] + shares["land"]["mean"] == pytest.approx(result["auc_miou"]["mean"])
+    page = findings.markdown(findings.findings(tmp_path))
+    assert "| comparison | land | water |" in page
+    assert f"| cmaes vs coverage | +0.000 [+0.000, +0.000] | {findings._short(shares['water'])} |" in page
+    assert "The largest share where the interval of Δ AUC mIoU excludes 0: cmaes vs coverage: water, " in page
+    assert "(100 %)." in page

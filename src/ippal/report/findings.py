@@ -12,7 +12,10 @@ Each claim is a set of *comparisons*: a treatment group against a reference grou
   (``ddof=1``; :func:`ippal.report.stats.paired_difference`), with n pairs;
 * **Δ final mIoU**, the same for the last evaluation;
 * for C1, the **images to reach** the reference's final mIoU of the same seed: the first measured
-  point after the 0-image point at or above it (:func:`ippal.report.curves.images_to_reach`).
+  point after the 0-image point at or above it (:func:`ippal.report.curves.images_to_reach`);
+* **where Δ AUC mIoU comes from**: the same paired difference of each class's IoU level over the same
+  range, divided by the number of classes (:func:`class_levels`), so that the classes' shares sum to
+  Δ AUC mIoU (mIoU is the plain mean of the per-class IoU in every record).
 
 Verdict of a claim (:func:`verdict`): *supported* when the interval of Δ AUC lies above 0 for every
 comparison, *not supported* when it lies below 0 for one of them (the claim's direction contradicted),
@@ -44,7 +47,7 @@ from ippal.core.jsonio import write_json
 from ippal.core.logs import configure_logging
 from ippal.report.comparison import common_range, job_seconds
 from ippal.report.curves import images_to_reach, mean_level
-from ippal.report.records import FACTORS, JobRecord, load_records
+from ippal.report.records import FACTORS, JobRecord, as_number, load_records
 from ippal.report.stats import paired_difference
 from ippal.report.study_text import duration_text
 
@@ -189,6 +192,21 @@ def pairs_of(
     return sorted(pairs, key=lambda p: (p[0].seed, p[0].name))
 
 
+def class_levels(job: JobRecord, span: tuple[float, float], cost: str = "images") -> dict[str, float]:
+    """Each class's share of ``job``'s AUC mIoU over ``span``: the mean level of its ``per_class_iou`` curve
+    divided by the number of classes of the first record row (NaN where the class lacks an IoU somewhere), so
+    that the shares sum to the AUC mIoU wherever every class has an IoU in every row."""
+    x = job.curve("miou", cost)[0]
+    names = sorted(job.rows[0].get("per_class_iou") or {})
+    return {
+        name: mean_level(
+            x, [as_number((r.get("per_class_iou") or {}).get(name)) for r in job.rows], *span, unit=f"labelled {cost}"
+        )
+        / len(names)
+        for name in names
+    }
+
+
 def compare(
     records: Sequence[JobRecord], comparison: Comparison, reach: bool = False, cost: str = "images"
 ) -> dict[str, Any]:
@@ -199,11 +217,14 @@ def compare(
     span = common_range([job for pair in pairs for job in pair], cost) if pairs else None
     auc: tuple[dict[int, float], dict[int, float]] = ({}, {})
     final: tuple[dict[int, float], dict[int, float]] = ({}, {})
+    by_class: tuple[dict[str, dict[int, float]], dict[str, dict[int, float]]] = ({}, {})
     for i, pair in enumerate(pairs):
         for side, job in enumerate(pair):
             x, y = job.curve("miou", cost)
             if span is not None:
                 auc[side][i] = mean_level(x, y, *span, unit=f"labelled {cost}")
+                for name, level in class_levels(job, span, cost).items():
+                    by_class[side].setdefault(name, {})[i] = level
             final[side][i] = y[-1]
     out: dict[str, Any] = {
         "label": comparison.label,
@@ -215,6 +236,10 @@ def compare(
         "common_range": list(span) if span else None,
         "auc_miou": paired_difference(*auc).to_dict(),
         "final_miou": paired_difference(*final).to_dict(),
+        "auc_miou_by_class": {
+            name: paired_difference(values, by_class[1].get(name, {})).to_dict()
+            for name, values in sorted(by_class[0].items())
+        },
     }
     if apart := len(pairs_of(records, comparison, same_platform=False)) - len(pairs):
         out["other_platform_pairs"] = apart  # same seed and factors, but computed on two platforms: not paired
@@ -515,6 +540,7 @@ def markdown(data: Mapping[str, Any]) -> str:
                 cells += [_reach(r)] if reach else []
                 lines.append("| " + " | ".join([*cells, r["result"]]) + " |")
             lines.append("")
+            lines += _class_lines(c["comparisons"])
             if c["mechanism"]:
                 lines += ["Mechanism (the same planner's bald_mc against the `random` and `uniform` controls):", ""]
                 lines += [f"- {m['text']}" for m in c["mechanism"]]
@@ -526,6 +552,46 @@ def markdown(data: Mapping[str, Any]) -> str:
 
             lines += markdown_lines(world, data["labelling"][world])
     return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def _class_lines(comparisons: Sequence[Mapping[str, Any]]) -> list[str]:
+    """A table of where each comparison's Δ AUC mIoU comes from, class by class; nothing if none has pairs."""
+    shown = [r for r in comparisons if r["auc_miou"]["n"] and r.get("auc_miou_by_class")]
+    if not shown:
+        return []
+    names = sorted({name for r in shown for name in r["auc_miou_by_class"]})
+    lines = [
+        "Where Δ AUC mIoU comes from: each class's paired Δ AUC IoU over the same range, divided by the number of "
+        f"classes ({len(names)}), so that a row sums to the comparison's Δ AUC mIoU (mean [95 % CI]):",
+        "",
+        "| comparison | " + " | ".join(names) + " |",
+        "|---" * (len(names) + 1) + "|",
+    ]
+    for r in shown:
+        cells = [_short(r["auc_miou_by_class"][n]) if n in r["auc_miou_by_class"] else "—" for n in names]
+        lines.append(f"| {r['label']} | " + " | ".join(cells) + " |")
+    lines.append("")
+    # The largest share only where the comparison shows an effect: a share of a difference that may be 0 means nothing.
+    largest = []
+    for r in shown:
+        total = r["auc_miou"]["mean"]
+        if r["result"] not in ("above", "below") or not total:
+            continue
+        name, share = max(r["auc_miou_by_class"].items(), key=lambda kv: kv[1]["mean"] * math.copysign(1, total))
+        largest.append(
+            f"{r['label']}: {name}, {share['mean']:+.3f} of {total:+.3f} ({100 * share['mean'] / total:.0f} %)"
+        )
+    if largest:
+        lines += ["The largest share where the interval of Δ AUC mIoU excludes 0: " + "; ".join(largest) + ".", ""]
+    return lines
+
+
+def _short(d: Mapping[str, Any]) -> str:
+    """``+0.012 [-0.003, +0.027]``: a paired difference without its n (the row's comparison says it)."""
+    if d["n"] < 2 or not math.isfinite(d["half"]):
+        return f"{d['mean']:+.3f}" if d["n"] else "—"
+    lo, hi = d["ci95"]
+    return f"{d['mean']:+.3f} [{lo:+.3f}, {hi:+.3f}]"
 
 
 def _unpaired_text(count: int | None) -> str:
