@@ -300,8 +300,9 @@ def summary(runs: dict[str, list[dict]]) -> str:
     and what soil is predicted as where it is missed, over the run's re-trained models (1-10)."""
     lines = [
         "| run | test clutter IoU (min-max) | soil recall (min-max) | r(clutter IoU, soil recall) "
-        "| soil predicted instead |",
-        "|---|---|---|---|---|",
+        "| soil predicted instead | the test soil's main district: recall (min-max); first model trained on "
+        "its soil |",
+        "|---|---|---|---|---|---|",
     ]
     for name, rows in runs.items():
         models = [r for r in rows if r["model"]]
@@ -310,9 +311,24 @@ def summary(runs: dict[str, list[dict]]) -> str:
         instead = sorted({r["test_instead"]["SOIL"] for r in models})
         lines.append(
             f"| {name} | {min(iou):.2f}-{max(iou):.2f} | {min(soil):.2f}-{max(soil):.2f} | "
-            f"{np.corrcoef(iou, soil)[0, 1]:+.2f} | {', '.join(instead)} |"
+            f"{np.corrcoef(iou, soil)[0, 1]:+.2f} | {', '.join(instead)} | {_main_district(rows)} |"
         )
     return "\n".join(lines)
+
+
+def _main_district(rows: list[dict], least: float = 0.1) -> str:
+    """The district holding most of the test set's soil: its test recall over the re-trained models and the first
+    model whose labelled soil lies at least ``least`` in it ("never"); "not measured" for rows without districts."""
+    test = rows[-1].get("soil_by_district")
+    if not test:
+        return "not measured"
+    district = max(test, key=test.get)
+    models = [r for r in rows if r["model"]]
+    recall = [r["test_soil_recall_by_district"].get(district, float("nan")) for r in models]
+    first = next((r["model"] for r in models if r["soil_by_district"].get(district, 0.0) >= least), None)
+    return f"{district} ({100 * test[district]:.0f} %): {min(recall):.2f}-{max(recall):.2f}; " + (
+        f"model {first}" if first is not None else "never"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:

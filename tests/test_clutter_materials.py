@@ -90,3 +90,20 @@ def test_district_shares() -> None:
     shares = bench.district_shares(np.array([2, 2, 2, 0], np.uint8), names)
     assert shares == {"fields": 0.75, "old_town": 0.25}
     assert bench.district_shares(np.array([], np.uint8), names) == {}
+
+
+def test_the_test_soils_main_district_in_the_summary() -> None:
+    def model(index, labelled, recall):
+        return {"model": index, "soil_by_district": labelled, "test_soil_recall_by_district": recall}
+
+    rows = [
+        model(0, {"old_town": 1.0}, {"construction": 0.01, "old_town": 0.8}),
+        model(1, {"fields": 0.95, "construction": 0.05}, {"construction": 0.02, "old_town": 0.1}),
+        model(2, {"fields": 0.6, "construction": 0.4}, {"construction": 0.7, "old_town": 0.3}),
+        {"model": None, "soil_by_district": {"construction": 0.88, "old_town": 0.12}},
+    ]
+    # model 0 (the pre-trained network) is not a re-trained model; model 1's 5 % is below the 10 % threshold
+    assert bench._main_district(rows) == "construction (88 %): 0.02-0.70; model 2"
+    rows[2]["soil_by_district"] = {"fields": 1.0}
+    assert bench._main_district(rows).endswith("; never")
+    assert bench._main_district([{"model": 1}, {"model": None}]) == "not measured"
