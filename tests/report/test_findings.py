@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -349,4 +350,7 @@ def test_where_the_difference_comes_from_class_by_class(tmp_path):
     assert "| comparison | land | water |" in page
     assert f"| cmaes vs coverage | +0.000 [+0.000, +0.000] | {findings._short(shares['water'])} |" in page
     assert "The largest share where the interval of Δ AUC mIoU excludes 0: cmaes vs coverage: water, " in page
-    assert "(100 %)." in page
+    # without water, what is left is land's share: 0 in every pair
+    rest = result["auc_miou_without_largest"]
+    assert rest["class"] == "water" and rest["mean"] == pytest.approx(0.0) and rest["n"] == 3
+    assert re.search(r"\(100 %; the other classes together [+-]0\.000 \[[+-]0\.000, [+-]0\.000\], overlaps 0\)\.", page)

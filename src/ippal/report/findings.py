@@ -15,7 +15,8 @@ Each claim is a set of *comparisons*: a treatment group against a reference grou
   point after the 0-image point at or above it (:func:`ippal.report.curves.images_to_reach`);
 * **where Δ AUC mIoU comes from**: the same paired difference of each class's IoU level over the same
   range, divided by the number of classes (:func:`class_levels`), so that the classes' shares sum to
-  Δ AUC mIoU (mIoU is the plain mean of the per-class IoU in every record).
+  Δ AUC mIoU (mIoU is the plain mean of the per-class IoU in every record), and what the other classes
+  give together without the class of the largest share, pair by pair with its own interval.
 
 Verdict of a claim (:func:`verdict`): *supported* when the interval of Δ AUC lies above 0 for every
 comparison, *not supported* when it lies below 0 for one of them (the claim's direction contradicted),
@@ -241,6 +242,7 @@ def compare(
             for name, values in sorted(by_class[0].items())
         },
     }
+    out["auc_miou_without_largest"] = _without_largest(out, auc, by_class)
     if apart := len(pairs_of(records, comparison, same_platform=False)) - len(pairs):
         out["other_platform_pairs"] = apart  # same seed and factors, but computed on two platforms: not paired
     out["result"] = side_of(out["auc_miou"])
@@ -256,6 +258,21 @@ def compare(
             "reference_final_images": sum(ref_images) / len(ref_images) if ref_images else None,
         }
     return out
+
+
+def _without_largest(
+    result: Mapping[str, Any],
+    auc: tuple[dict[int, float], dict[int, float]],
+    by_class: tuple[dict[str, dict[int, float]], dict[str, dict[int, float]]],
+) -> dict[str, Any] | None:
+    """Δ AUC mIoU less the share of the class that makes most of it (in its direction), pair by pair: what the
+    other classes give together, with its own interval; None without a class split or a difference."""
+    shares, total = result["auc_miou_by_class"], result["auc_miou"]
+    if not shares or not total["n"] or not math.isfinite(total["mean"]) or total["mean"] == 0:
+        return None
+    name = max(shares, key=lambda k: shares[k]["mean"] * math.copysign(1, total["mean"]))
+    rest = tuple({i: a[i] - by_class[side][name][i] for i in a} for side, a in enumerate(auc))
+    return {"class": name, **paired_difference(*rest).to_dict()}
 
 
 def side_of(difference: Mapping[str, Any]) -> str:
@@ -577,9 +594,11 @@ def _class_lines(comparisons: Sequence[Mapping[str, Any]]) -> list[str]:
         total = r["auc_miou"]["mean"]
         if r["result"] not in ("above", "below") or not total:
             continue
-        name, share = max(r["auc_miou_by_class"].items(), key=lambda kv: kv[1]["mean"] * math.copysign(1, total))
+        rest = r["auc_miou_without_largest"]
+        share = r["auc_miou_by_class"][rest["class"]]
         largest.append(
-            f"{r['label']}: {name}, {share['mean']:+.3f} of {total:+.3f} ({100 * share['mean'] / total:.0f} %)"
+            f"{r['label']}: {rest['class']}, {share['mean']:+.3f} of {total:+.3f} "
+            f"({100 * share['mean'] / total:.0f} %; the other classes together {_short(rest)}, {side_of(rest)} 0)"
         )
     if largest:
         lines += ["The largest share where the interval of Δ AUC mIoU excludes 0: " + "; ".join(largest) + ".", ""]
