@@ -5,8 +5,7 @@
 #
 #   bash scripts/run_studies.sh              # both worlds, in the order below
 #   bash scripts/run_studies.sh synthetic    # the synthetic world only: every study
-#   bash scripts/run_studies.sh dubai        # dataset=dubai only, seeds 0-2: every study but the
-#                                            # robustness axes
+#   bash scripts/run_studies.sh dubai        # dataset=dubai only, seeds 0-2: every study
 #
 # Order: what decides C1 and C4, the mechanism and issue 13's targets first, on both worlds: the planner
 # study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study
@@ -14,8 +13,9 @@
 # on dubai; then the synthetic world's
 # acquisition seeds 3-4, the rest of the planner study (seeds 3-4, frontier, local, the random planners)
 # and the mapping ablation; then, dubai at seeds 0-2, the planner study's part 2 (C3: the local planner)
-# and the mapping ablation (C2), so that C1-C4 are judged on both worlds; the robustness axes last
-# (synthetic only).
+# and the mapping ablation (C2), so that C1-C4 are judged on both worlds; the robustness axes last,
+# synthetic, then dubai (added 2026-12-24: most of dubai's C1 effect is one class that coverage's first
+# mission from the default corner misses, so the start corners decide how far that effect holds).
 # Jobs that are the same config in two studies run once (sweep.reuse copies the finished one).
 # Commit docs/studies/ (and docs/findings.*) whenever a study has collected new jobs.
 #
@@ -63,6 +63,7 @@ queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dub
     dubai:study_planners:study_planners::parallel
     dubai:study_mapping:study_mapping::parallel
     synthetic:study_robustness:study_robustness:seed=3,4,5:parallel
+    dubai:study_robustness:study_robustness::parallel
 )
 for item in "${queue[@]}"; do
     IFS=: read -r world preset name first launcher <<<"$item"

@@ -9,7 +9,8 @@
 #   python -m ippal.sweep -m experiment=study_robustness
 #   python -m ippal.report.study --collect sweeps/study_robustness docs/studies/study_robustness
 #   python -m ippal.report.study docs/studies/study_robustness
-# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_robustness_dubai`.
+# Dubai: add `dataset=dubai seed=0,1,2 sweep.name=study_robustness_dubai` (scripts/run_studies.sh's last row;
+# its top_left pre-trained jobs are copies of the dubai planner study's).
 hydra:
   sweeper:
     params:

@@ -62,7 +62,7 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
     assert "study_acquisition" in run[1] and "seed=0,1,2" in run[1]  # the acquisition grid's seeds 0-2 first
     for study in ("study_planners", "study_mapping", "study_labelling"):  # C1-C4 and issue 13 on both worlds
         assert f"{study} dubai" in presets and study in presets
-    assert presets[-1] == "study_robustness"
+    assert presets[-2:] == ["study_robustness", "study_robustness dubai"], "the robustness axes last, both worlds"
     synthetic = [line for line in run if "dataset=dubai" not in line]
     acquisition = [line for line in synthetic if line.startswith("experiment=study_acquisition")]
     planners = [line for line in synthetic if line.startswith("experiment=study_planners ")]
