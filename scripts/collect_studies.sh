@@ -4,7 +4,10 @@
 # INTERVAL seconds (0: once). Run it beside a study queue so that a session or machine that ends loses at
 # most INTERVAL seconds of finished jobs, and so that every commit it makes is consistent (records and the
 # reports they give). It commits nothing else; an uncommitted edit of a study report is undone (reports are
-# rebuilt from the records), other changes in the checkout stay as they are.
+# rebuilt from the records), other changes in the checkout stay as they are: nothing is staged before its
+# own commit (a commit made by hand meanwhile takes none of its files), and docs/planning.md, whose study
+# table it rebuilds, is left out of its commit while it holds an edit by hand (that edit's commit takes
+# the table too).
 #
 #   bash scripts/collect_studies.sh /work/study/sweeps 600 &   # the queue's sweeps, every 10 minutes
 #   bash scripts/collect_studies.sh sweeps                     # once
@@ -25,17 +28,21 @@ while true; do
         python -m ippal.report.study --collect "$sweep" "docs/studies/$name" > /dev/null \
             || echo "collect_studies: $sweep not collected (its error above)" >&2
     done
-    git add docs/studies/*/jobs/*.json
-    if git diff --cached --quiet -- docs/studies; then
+    n="$(git status --porcelain --untracked-files=all -- 'docs/studies/*/jobs/*.json' | wc -l)"
+    if [[ "$n" -eq 0 ]]; then
         git checkout -q -- 'docs/studies/*/report*'  # a collect rebuilds its study's report: nothing new
     else
-        n="$(git diff --cached --name-only -- docs/studies | wc -l)"
+        reports=(docs/studies/*/report* docs/findings.md docs/findings.json)
+        if git diff --quiet -- docs/planning.md; then
+            reports+=(docs/planning.md)
+        else
+            echo "collect_studies: docs/planning.md holds an edit by hand: its study table is not committed here" >&2
+        fi
         python -m ippal.report.study --all docs/studies > /dev/null
         for study in docs/studies/study_labelling*/; do
             python -m ippal.report.study --cost pixels "$study" > /dev/null
         done
-        reports=(docs/studies/*/report* docs/findings.md docs/findings.json docs/planning.md)
-        git add "${reports[@]}"
+        git add docs/studies/*/jobs/*.json "${reports[@]}"
         git commit -q -m "study records: $n collected from $sweeps ($(date +%H:%M)), reports rebuilt" \
             -- docs/studies/*/jobs "${reports[@]}"
         echo "$(date +%H:%M) committed $n records"
