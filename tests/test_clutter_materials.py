@@ -107,3 +107,20 @@ def test_the_test_soils_main_district_in_the_summary() -> None:
     rows[2]["soil_by_district"] = {"fields": 1.0}
     assert bench._main_district(rows).endswith("; never")
     assert bench._main_district([{"model": 1}, {"model": None}]) == "not measured"
+
+
+@pytest.mark.parametrize("overrides", [["planner=cmaes"], ["planner=coverage", "mission.start=top_right"]])
+def test_corners_needs_a_coverage_run_from_top_left(tmp_path, overrides) -> None:
+    from omegaconf import OmegaConf
+
+    OmegaConf.save(compose_params(["experiment=tiny", *overrides]), tmp_path / "params.yaml")
+    with pytest.raises(SystemExit, match="--corners needs a coverage run from top_left"):
+        bench.corners(tmp_path)
+
+
+def test_the_mirrored_corners_are_every_corner_a_mission_starts_from() -> None:
+    from ippal.mission.config import CORNERS
+
+    assert set(bench.MIRRORS) == set(CORNERS) - {"centre"}
+    assert bench.MIRRORS["top_left"] == (False, False), "the run's own corner is not mirrored"
+    assert len(set(bench.MIRRORS.values())) == 4
