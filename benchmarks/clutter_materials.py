@@ -27,7 +27,8 @@ Usage:
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/default_run.json   # the table only
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/     # one line per run
     python benchmarks/clutter_materials.py --run <run> --control MEADOW CROP --iterations 1 --seeds 0 1 2 3 4
-    python benchmarks/clutter_materials.py --run <coverage run> --corners --json docs/benchmarks/coverage_corners.json
+    python benchmarks/clutter_materials.py --run <coverage run> --corners \
+        --json docs/benchmarks/coverage_corners/synthetic_soil.json
 """
 
 from __future__ import annotations
@@ -206,54 +207,29 @@ def measure(run: Path) -> list[dict]:
     return rows
 
 
-MIRRORS = {
-    "top_left": (False, False),
-    "top_right": (True, False),
-    "bottom_right": (True, True),
-    "bottom_left": (False, True),
-}
-"""Each start corner as the mirror of ``top_left`` in (x, y)."""
-
-
 def corners(run: Path) -> dict[str, object]:
-    """Where a coverage run's labelled footprints would lie from each start corner, and the districts of the soil
-    under them: ``run`` must be a coverage run from ``top_left``, whose path does not depend on the network, so
-    that the same lawnmower from another corner is its mirror image (the pattern is laid out evenly between the
-    world's bounds). Per corner: the pixels of soil under the union of the footprints of its last labelled set,
-    by district, and the pixels of each district seen."""
-    from omegaconf import OmegaConf
-
+    """The districts of the soil a coverage ``run`` from ``top_left`` would label from each start corner: the
+    soil pixels under the union of the footprints of its last labelled set mirrored to that corner
+    (``benchmarks/coverage_corners.py``, which does the same for the classes of any world), by district, and the
+    pixels of each district seen."""
     from ippal.config.params import typed_section
     from ippal.core.imageset import ImageSet
     from ippal.pipeline.layout import Layout
     from ippal.uav.camera import Camera, CameraConfig
     from ippal.world.synthetic.materials import Material
 
-    params = OmegaConf.load(run / "params.yaml")
-    if params.planner.name != "coverage" or params.mission.start != "top_left":
-        raise SystemExit(
-            f"{run}: planner '{params.planner.name}' from '{params.mission.start}': --corners needs a coverage run "
-            "from top_left (its path does not depend on the network, so the other corners are its mirror images)"
-        )
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import coverage_corners
+
+    params = coverage_corners.coverage_run(run)
     camera = Camera(typed_section(params, "uav.camera", CameraConfig))
     world = material_worlds(params, run)["world"]
-    layout = Layout(run)
-    last = layout.labelled(len(params.iterations) - 1)
-    poses = np.array(ImageSet.load(last, require_labels=True).poses, float)
-    width, height = world.size_m
+    poses = np.array(ImageSet.load(Layout(run).labelled(len(params.iterations) - 1), require_labels=True).poses)
     soil = world.labels == int(Material.SOIL)
     names = world.region_names
-    out: dict[str, object] = {"run": run.name, "images": len(poses), "world_m": [width, height]}
-    for corner, (flip_x, flip_y) in MIRRORS.items():
-        mirrored = poses.copy()
-        if flip_x:
-            mirrored[:, 0] = width - mirrored[:, 0]
-        if flip_y:
-            mirrored[:, 1] = height - mirrored[:, 1]
-        seen = np.zeros(soil.shape, bool)
-        for pose in mirrored:
-            fp, _ = camera.footprint(pose, world.gsd_m, world.size_px)
-            seen[fp.y0 : fp.y1, fp.x0 : fp.x1] = True
+    out: dict[str, object] = {"run": run.name, "images": len(poses), "world_m": list(world.size_m)}
+    for corner in coverage_corners.MIRRORS:
+        seen = coverage_corners.seen(coverage_corners.mirrored(poses, world.size_m, corner), camera, world)
         soil_regions = np.bincount(world.regions[seen & soil], minlength=len(names))
         seen_regions = np.bincount(world.regions[seen], minlength=len(names))
         out[corner] = {

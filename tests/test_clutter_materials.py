@@ -116,11 +116,3 @@ def test_corners_needs_a_coverage_run_from_top_left(tmp_path, overrides) -> None
     OmegaConf.save(compose_params(["experiment=tiny", *overrides]), tmp_path / "params.yaml")
     with pytest.raises(SystemExit, match="--corners needs a coverage run from top_left"):
         bench.corners(tmp_path)
-
-
-def test_the_mirrored_corners_are_every_corner_a_mission_starts_from() -> None:
-    from ippal.mission.config import CORNERS
-
-    assert set(bench.MIRRORS) == set(CORNERS) - {"centre"}
-    assert bench.MIRRORS["top_left"] == (False, False), "the run's own corner is not mirrored"
-    assert len(set(bench.MIRRORS.values())) == 4
