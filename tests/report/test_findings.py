@@ -354,3 +354,26 @@ def test_where_the_difference_comes_from_class_by_class(tmp_path):
     rest = result["auc_miou_without_largest"]
     assert rest["class"] == "water" and rest["mean"] == pytest.approx(0.0) and rest["n"] == 3
     assert re.search(r"\(100 %; the other classes together [+-]0\.000 \[[+-]0\.000, [+-]0\.000\], overlaps 0\)\.", page)
+
+
+def test_a_job_without_per_class_iou_gives_no_rest_and_no_crash(tmp_path):
+    """One side's records lack ``per_class_iou`` (records of an older format): the class split has no pairs and
+    the page names no largest share."""
+    folder = tmp_path / "study_planners" / "jobs"
+    folder.mkdir(parents=True)
+    for planner, level in (("coverage", 0.4), ("cmaes", 0.5)):
+        for seed in range(3):
+            rows = []
+            for k, x in enumerate((0, 50, 100)):
+                row = {"iteration": k, "labelled_images": x, "miou": level + 0.01 * (seed + k)}
+                if planner == "cmaes":
+                    row["per_class_iou"] = {"land": row["miou"], "water": row["miou"]}
+                rows.append(row)
+            name = f"{planner}-bald_mc-synthetic-s{seed}"
+            config = {"planner": planner, "acquisition": "bald_mc", "dataset": "synthetic", "seed": seed}
+            (folder / f"{name}.json").write_text(json.dumps({"config": config, "iterations": rows, "job": name}))
+    data = findings.findings(tmp_path)
+    result = by_label(data["worlds"]["synthetic"]["C1"])["cmaes vs coverage"]
+    assert result["result"] == "above" and result["auc_miou_without_largest"] is None
+    assert all(d["n"] == 0 for d in result["auc_miou_by_class"].values())
+    assert "The largest share" not in findings.markdown(data)

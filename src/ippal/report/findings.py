@@ -271,7 +271,10 @@ def _without_largest(
     if not shares or not total["n"] or not math.isfinite(total["mean"]) or total["mean"] == 0:
         return None
     name = max(shares, key=lambda k: shares[k]["mean"] * math.copysign(1, total["mean"]))
-    rest = tuple({i: a[i] - by_class[side][name][i] for i in a} for side, a in enumerate(auc))
+    levels = [by_class[side].get(name, {}) for side in (0, 1)]
+    if any(set(levels[side]) != set(a) for side, a in enumerate(auc)):
+        return None  # a job without that class's IoU: no pair-by-pair rest
+    rest = tuple({i: a[i] - levels[side][i] for i in a} for side, a in enumerate(auc))
     return {"class": name, **paired_difference(*rest).to_dict()}
 
 
@@ -594,7 +597,9 @@ def _class_lines(comparisons: Sequence[Mapping[str, Any]]) -> list[str]:
         total = r["auc_miou"]["mean"]
         if r["result"] not in ("above", "below") or not total:
             continue
-        rest = r["auc_miou_without_largest"]
+        rest = r.get("auc_miou_without_largest")
+        if rest is None:
+            continue
         share = r["auc_miou_by_class"][rest["class"]]
         largest.append(
             f"{r['label']}: {rest['class']}, {share['mean']:+.3f} of {total:+.3f} "
