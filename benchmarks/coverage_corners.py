@@ -37,6 +37,8 @@ def coverage_run(run: Path):
     """The run's params, checked to be a coverage run from ``top_left`` (whose mirror images are the others)."""
     from omegaconf import OmegaConf
 
+    if not (run / "params.yaml").is_file():
+        raise SystemExit(f"{run / 'params.yaml'}: not found (--run must be a finished run's folder)")
     params = OmegaConf.load(run / "params.yaml")
     if params.planner.name != "coverage" or params.mission.start != "top_left":
         raise SystemExit(

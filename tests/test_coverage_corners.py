@@ -53,3 +53,8 @@ def test_a_coverage_run_from_top_left_is_needed(tmp_path, overrides) -> None:
     OmegaConf.save(compose_params(["experiment=tiny", *overrides]), tmp_path / "params.yaml")
     with pytest.raises(SystemExit, match="--corners needs a coverage run from top_left"):
         bench.coverage_run(tmp_path)
+
+
+def test_a_folder_without_params_is_named(tmp_path) -> None:
+    with pytest.raises(SystemExit, match="params.yaml: not found"):
+        bench.coverage_run(tmp_path)
