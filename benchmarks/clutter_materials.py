@@ -19,14 +19,21 @@ does, and reports, for model i:
 * where the soil lies: the districts (``World.regions``) of the labelled set's soil pixels and of the test
   set's, and soil's test recall per district (records measured before this field show no district table).
 
-With ``--control MATERIAL ...`` it re-trains labelled sets instead with those materials' pixels ignored
-(results and tables: ``benchmarks/retrain_spread.py``, variant ``ignore_<materials>``).
+With ``--control MATERIAL ...`` it re-trains labelled sets instead with those materials' pixels ignored,
+with ``--in-district`` only where they lie in those districts, and with no materials as labelled (the plain
+variant the others pair with); results in ``benchmarks/retrain_spread.py``'s folder (variant
+``ignore_<materials>`` or ``--variant``), each with the network's soil recall per district, which
+``--controls`` tables.
 
 Usage:
     python benchmarks/clutter_materials.py --run <run> --json docs/benchmarks/clutter_materials/default_run.json
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/default_run.json   # the table only
     python benchmarks/clutter_materials.py --json docs/benchmarks/clutter_materials/     # one line per run
     python benchmarks/clutter_materials.py --run <run> --control MEADOW CROP --iterations 1 --seeds 0 1 2 3 4
+    python benchmarks/clutter_materials.py --run <run> --control --variant <run name> --iterations 0 1
+    python benchmarks/clutter_materials.py --run <run> --control SOIL --in-district fields --variant <name> \
+        --iterations 1
+    python benchmarks/clutter_materials.py --controls
     python benchmarks/clutter_materials.py --run <coverage run> --corners \
         --json docs/benchmarks/coverage_corners/synthetic_soil.json
 """
@@ -120,14 +127,60 @@ def shares(materials: np.ndarray, ids: list[int]) -> dict[str, float]:
     }
 
 
+def predict_labels(checkpoint, images: np.ndarray) -> np.ndarray:
+    """(N, H, W) uint8: the class ``checkpoint`` predicts for every pixel of ``images`` ((N, H, W, 3) uint8),
+    one deterministic pass in batches of 32 (the study evaluator)."""
+    import torch
+
+    from ippal.learning.inference import InferenceConfig, predict
+
+    torch.manual_seed(0)
+    return np.concatenate(
+        [
+            predict(checkpoint.members, images[s : s + 32], InferenceConfig(method="deterministic"))
+            .labels.numpy()
+            .astype(np.uint8)
+            for s in range(0, len(images), 32)
+        ]
+    )
+
+
+def soil_recall_by_district(
+    predicted: np.ndarray, materials: np.ndarray, districts: np.ndarray, region_names: tuple[str, ...]
+) -> dict[str, float]:
+    """For each district holding soil: the share of its soil pixels that ``predicted`` calls clutter (all
+    three arrays ``(N, H, W)``: predicted classes, material ids and district indices of the same pixels)."""
+    from ippal.world.synthetic.materials import CLUTTER, Material
+
+    soil = materials == int(Material.SOIL)
+    guess = predicted == CLUTTER
+    return {region_names[d]: float(guess[soil & (districts == d)].mean()) for d in np.unique(districts[soil])}
+
+
+def ignored(
+    labels: np.ndarray,
+    materials: np.ndarray,
+    material_ids: list[int],
+    ignore_index: int,
+    districts: np.ndarray | None = None,
+    district_ids: list[int] | None = None,
+) -> np.ndarray:
+    """A copy of ``labels`` (N, H, W) with the pixels of ``material_ids`` set to ``ignore_index``; with
+    ``district_ids``, only those of them that lie in those districts (``districts``: each pixel's index)."""
+    drop = np.isin(materials, material_ids)
+    if district_ids is not None:
+        drop &= np.isin(districts, district_ids)
+    out = labels.copy()
+    out[drop] = ignore_index
+    return out
+
+
 def measure(run: Path) -> list[dict]:
     """One row per model of ``run`` (see the module docstring)."""
-    import torch
     from omegaconf import OmegaConf
 
     from ippal.config.params import typed_section
     from ippal.core.imageset import ImageSet
-    from ippal.learning.inference import InferenceConfig, predict
     from ippal.learning.models import load_checkpoint
     from ippal.pipeline.common import network_spec, set_threads
     from ippal.pipeline.layout import Layout
@@ -156,15 +209,7 @@ def measure(run: Path) -> list[dict]:
         known = labelled.labels != ignore
         in_clutter = materials[known & (labelled.labels == CLUTTER)]
         checkpoint = load_checkpoint(layout.model(index) / "model.pt", network_spec(params), names)
-        torch.manual_seed(0)
-        predicted = np.concatenate(
-            [
-                predict(checkpoint.members, test.images[s : s + 32], InferenceConfig(method="deterministic"))
-                .labels.numpy()
-                .astype(np.uint8)
-                for s in range(0, len(test), 32)
-            ]
-        )
+        predicted = predict_labels(checkpoint, test.images)
         truth, guess = test.labels == CLUTTER, predicted == CLUTTER
         valid = test.labels != ignore
         row = {
@@ -179,10 +224,9 @@ def measure(run: Path) -> list[dict]:
             "test_recall": {},
             "test_instead": {},
             "soil_by_district": district_shares(districts[known & (materials == int(Material.SOIL))], region_names),
-            "test_soil_recall_by_district": {
-                region_names[d]: float(guess[test_soil & (test_districts == d)].mean())
-                for d in np.unique(test_districts[test_soil])
-            },
+            "test_soil_recall_by_district": soil_recall_by_district(
+                predicted, test_materials, test_districts, region_names
+            ),
         }
         for name, material in zip(CLUTTER_MATERIALS, clutter, strict=True):
             under = test_materials == material
@@ -239,34 +283,148 @@ def corners(run: Path) -> dict[str, object]:
     return out
 
 
-def control(run: Path, ignore: list[str], iterations: list[int], seeds: list[int]) -> None:
-    """Re-train labelled sets of ``run`` with the pixels of the ``ignore`` materials set to the ignore index,
-    everything else as ``benchmarks/retrain_spread.py`` does (the same seeds, so each result pairs with
-    that script's plain variant of the run on the same set and seed); results in its folder, as variant
-    ``ignore_<materials>``."""
+def control(
+    run: Path,
+    ignore: list[str],
+    iterations: list[int],
+    seeds: list[int],
+    in_districts: list[str] | None = None,
+    variant: str | None = None,
+) -> None:
+    """Re-train labelled sets of ``run`` with the pixels of the ``ignore`` materials set to the ignore index
+    (with ``in_districts``, only those lying in these districts; with no materials, as labelled), everything
+    else as ``benchmarks/retrain_spread.py`` does (the same seeds, so each result pairs with that script's
+    plain variant of the run on the same set and seed); results in its folder, as ``variant`` (by default
+    ``ignore_<materials>[_in_<districts>]``). Each record also holds the re-trained network's test recall of
+    soil per district and of each clutter material (the table: ``--controls``)."""
     from omegaconf import OmegaConf
 
     from ippal.config.params import typed_section
+    from ippal.core.imageset import ImageSet
+    from ippal.pipeline.layout import Layout
     from ippal.uav.camera import Camera, CameraConfig
-    from ippal.world.synthetic.materials import Material
+    from ippal.world.synthetic.materials import CLUTTER, Material
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import retrain_spread
 
+    if not ignore and (variant is None or in_districts):
+        raise SystemExit(
+            "--control without materials re-trains the sets as labelled: it needs --variant, not --in-district"
+        )
+    unknown = [m for m in ignore if m not in Material.__members__]
+    if unknown:
+        raise SystemExit(f"--control {' '.join(unknown)}: not a material (one of {', '.join(Material.__members__)})")
     params = OmegaConf.load(run / "params.yaml")
     worlds = material_worlds(params, run)
     camera = Camera(typed_section(params, "uav.camera", CameraConfig))
+    region_names = worlds["world"].region_names
+    outside = [d for d in in_districts or [] if d not in region_names]
+    if outside:
+        raise SystemExit(
+            f"--in-district {' '.join(outside)}: not a district of {run}'s world (one of {', '.join(region_names)})"
+        )
     ids = [int(Material[m]) for m in ignore]
+    district_ids = [region_names.index(d) for d in in_districts] if in_districts else None
 
     def without(labelled):
-        materials = set_materials(labelled, worlds, camera)
-        labels = labelled.labels.copy()
-        labels[np.isin(materials, ids)] = int(labelled.meta["classes"].get("ignore_index", 255))
+        labels = ignored(
+            labelled.labels,
+            set_materials(labelled, worlds, camera),
+            ids,
+            int(labelled.meta["classes"].get("ignore_index", 255)),
+            set_districts(labelled, worlds, camera) if district_ids else None,
+            district_ids,
+        )
         return replace(labelled, labels=labels)
 
-    variant = "ignore_" + "_".join(m.lower() for m in ignore)
-    what = f"pixels of {', '.join(ignore)} ignored"
-    retrain_spread.measure(run, variant, [], iterations, seeds, relabel=(what, without))
+    test = ImageSet.load(Layout(run).set("test"), require_labels=True)
+    test_materials = set_materials(test, worlds, camera)
+    test_districts = set_districts(test, worlds, camera)
+
+    def soil_recall(checkpoint) -> dict[str, object]:
+        predicted = predict_labels(checkpoint, test.images)
+        guess = predicted == CLUTTER
+        return {
+            "test_soil_recall_by_district": soil_recall_by_district(
+                predicted, test_materials, test_districts, region_names
+            ),
+            "test_clutter_recall": {
+                m: float(guess[test_materials == int(Material[m])].mean()) for m in CLUTTER_MATERIALS
+            },
+        }
+
+    suffix = "_in_" + "_".join(in_districts) if in_districts else ""
+    name = variant or "ignore_" + "_".join(m.lower() for m in ignore) + suffix
+    what = f"pixels of {', '.join(ignore)}" + (f" in {', '.join(in_districts)}" if in_districts else "") + " ignored"
+    relabel = (what, without) if ignore else None
+    retrain_spread.measure(run, name, [], iterations, seeds, relabel=relabel, measure_more=soil_recall)
+
+
+def controls_table(data: dict[str, dict[int, dict[int, dict]]]) -> str:
+    """Markdown: for every re-training variant whose records hold the soil recall (``--control``; ``data`` as
+    ``retrain_spread.load`` gives it), per iteration: the test mIoU, clutter IoU and soil recall per district
+    (mean over seeds with its 95 % t half-width), and for a variant with other labels its paired difference
+    (same labelled set, same seed) from the plain variant of the same sets."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import retrain_spread
+
+    def cell(values: list[float], signed: bool = False) -> str:
+        mean, half = retrain_spread.interval(values)
+        sign = "+" if signed else ""
+        return f"{mean:{sign}.3f}" + ("" if np.isnan(half) else f" ± {half:.3f}")
+
+    lines = [
+        "| variant | labels | iteration (images) | seeds | test mIoU | clutter IoU | soil recall per district "
+        "| paired with | Δ mIoU | Δ clutter IoU | Δ soil recall per district |",
+        "|---" * 11 + "|",
+    ]
+    for variant, by_iteration in data.items():
+        records = [r for runs in by_iteration.values() for r in runs.values()]
+        if not all("test_soil_recall_by_district" in r for r in records):
+            continue
+        reference = retrain_spread.reference_of(variant, data)
+        plain = retrain_spread._by_set_and_seed(data[reference]) if reference else {}
+        for iteration, runs in sorted(by_iteration.items()):
+            rs = list(runs.values())
+            districts = sorted({d for r in rs for d in r["test_soil_recall_by_district"]})
+            recall = ", ".join(
+                f"{d} {cell([r['test_soil_recall_by_district'].get(d, np.nan) for r in rs])}" for d in districts
+            )
+            pairs = [
+                (r, plain[(r["labelled_md5"], r["seed"])]) for r in rs if (r.get("labelled_md5"), r["seed"]) in plain
+            ]
+            delta = ["", "", ""]
+            if pairs and all("test_soil_recall_by_district" in p for _, p in pairs):
+                delta = [
+                    cell([r["deterministic"]["miou"] - p["deterministic"]["miou"] for r, p in pairs], True),
+                    cell(
+                        [
+                            r["deterministic"]["per_class_iou"]["clutter"]
+                            - p["deterministic"]["per_class_iou"]["clutter"]
+                            for r, p in pairs
+                        ],
+                        True,
+                    ),
+                    ", ".join(
+                        f"{d} "
+                        + cell(
+                            [
+                                r["test_soil_recall_by_district"][d] - p["test_soil_recall_by_district"][d]
+                                for r, p in pairs
+                            ],
+                            True,
+                        )
+                        for d in districts
+                    ),
+                ]
+            lines.append(
+                f"| {variant} | {rs[0].get('labels', 'as labelled')} | {iteration} ({rs[0]['labelled_images']}) | "
+                f"{len(rs)} | {cell([r['deterministic']['miou'] for r in rs])} | "
+                f"{cell([r['deterministic']['per_class_iou']['clutter'] for r in rs])} | {recall} | "
+                f"{f'{reference} (n = {len(pairs)})' if pairs and delta[0] else ''} | {' | '.join(delta)} |"
+            )
+    return "\n".join(lines)
 
 
 def table(rows: list[dict]) -> str:
@@ -373,9 +531,17 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument(
         "--control",
-        nargs="+",
+        nargs="*",
         metavar="MATERIAL",
-        help="instead: re-train --iterations of --run with these materials' pixels ignored (MEADOW CROP)",
+        help="instead: re-train --iterations of --run with these materials' pixels ignored (MEADOW CROP; "
+        "none: as labelled, for the plain --variant the controls pair with)",
+    )
+    parser.add_argument(
+        "--in-district", nargs="+", metavar="DISTRICT", help="with --control: only the pixels in these districts"
+    )
+    parser.add_argument("--variant", help="with --control: the results' folder name (default ignore_<materials>)")
+    parser.add_argument(
+        "--controls", action="store_true", help="instead: the table of every --control variant measured"
     )
     parser.add_argument(
         "--corners",
@@ -393,10 +559,16 @@ def main(argv: list[str] | None = None) -> None:
 
         atomic_write_text(args.json, json.dumps(corners(args.run.resolve()), indent=2) + "\n")
         return
-    if args.control:
+    if args.controls:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import retrain_spread
+
+        sys.stdout.write(controls_table(retrain_spread.load()) + "\n")
+        return
+    if args.control is not None:
         if args.run is None:
             parser.error("--control re-trains the sets of --run")
-        control(args.run.resolve(), args.control, args.iterations, args.seeds)
+        control(args.run.resolve(), args.control, args.iterations, args.seeds, args.in_district, args.variant)
         return
     if args.json is None:
         parser.error("--json is required (the results file)")

@@ -40,6 +40,7 @@ if TYPE_CHECKING:
     from collections.abc import Callable
 
     from ippal.core.imageset import ImageSet
+    from ippal.learning.models import Checkpoint
     from ippal.pipeline.layout import Layout
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks" / "retrain_spread"
@@ -55,11 +56,17 @@ def measure(
     iterations: list[int],
     seeds: list[int],
     relabel: tuple[str, Callable[[ImageSet], ImageSet]] | None = None,
+    measure_more: Callable[[Checkpoint], dict[str, object]] | None = None,
 ) -> None:
     """Re-train and evaluate every missing (iteration, seed) of ``variant``; write one JSON each.
 
     ``relabel``: (what it does, a function that changes a labelled set's labels before training), for a
-    variant that re-trains the same images with other labels; recorded as ``labels``."""
+    variant that re-trains the same images with other labels; recorded as ``labels``. ``measure_more``: a
+    function of each re-trained network whose entries are added to its record (more test measurements).
+
+    A result already in the variant's folder is kept, and refused (SystemExit) where it was trained on
+    another labelled set than this run's: a variant's folder holds one run's sets, so another run needs
+    another variant name."""
     import yaml
     from omegaconf import OmegaConf
 
@@ -91,6 +98,7 @@ def measure(
             layout.labelled(iteration)
         )
         if target.exists():
+            refuse_another_set(target, labelled_md5, f"labelled_{iteration:02d} of {run}")
             _add_class_share(target, layout, iteration, labelled_md5)
             continue
         labelled = ImageSet.load(layout.labelled(iteration), require_labels=True)
@@ -130,11 +138,24 @@ def measure(
                 checkpoint, test, inference, ignore, seed=derive_seed(seed, "evaluate", iteration)
             )
             record[name] = {"miou": metrics["miou"], "per_class_iou": metrics["per_class_iou"]}
+        if measure_more is not None:
+            record.update(measure_more(checkpoint))
         atomic_write_text(target, json.dumps(record, indent=2, sort_keys=True) + "\n")
         logger.info(
             f"{variant} i{iteration} s{seed}: {len(labelled)} images, {result.steps} steps, "
             f"{result.seconds:.0f} s, test mIoU {record['deterministic']['miou']:.3f} (1 pass), "
             f"{record['mc8']['miou']:.3f} (MC 8)"
+        )
+
+
+def refuse_another_set(target: Path, labelled_md5: str, what: str) -> None:
+    """SystemExit where the finished result ``target`` was trained on another labelled set than ``what``
+    (whose md5 is ``labelled_md5``): a variant's folder holds the results of one run's sets."""
+    done = json.loads(target.read_text()).get("labelled_md5")
+    if done and done != labelled_md5:
+        raise SystemExit(
+            f"{target}: measured on another labelled set ({done}) than {what} ({labelled_md5}); "
+            "measure this run as another --variant"
         )
 
 

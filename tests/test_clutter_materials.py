@@ -116,3 +116,64 @@ def test_corners_needs_a_coverage_run_from_top_left(tmp_path, overrides) -> None
     OmegaConf.save(compose_params(["experiment=tiny", *overrides]), tmp_path / "params.yaml")
     with pytest.raises(SystemExit, match="--corners needs a coverage run from top_left"):
         bench.corners(tmp_path)
+
+
+def test_ignored_drops_a_material_only_in_the_named_districts() -> None:
+    labels = np.array([[[0, 1, 2, 3]]], np.uint8)
+    materials = np.array([[[7, 7, 7, 4]]], np.uint8)  # three pixels of material 7, one of 4
+    districts = np.array([[[0, 1, 0, 0]]], np.uint8)
+    out = bench.ignored(labels, materials, [7], 255)
+    assert out.tolist() == [[[255, 255, 255, 3]]]
+    out = bench.ignored(labels, materials, [7], 255, districts, [0])
+    assert out.tolist() == [[[255, 1, 255, 3]]]  # material 7 in district 1 kept
+    assert labels.tolist() == [[[0, 1, 2, 3]]]  # the input untouched
+
+
+def test_soil_recall_per_district_counts_soil_predicted_as_clutter() -> None:
+    soil, grass = int(Material.SOIL), int(Material.GRASS)
+    materials = np.array([[[soil, soil, soil, soil, grass]]], np.uint8)
+    districts = np.array([[[0, 0, 0, 2, 1]]], np.uint8)
+    predicted = np.array([[[CLUTTER, CLUTTER, 0, 0, CLUTTER]]], np.uint8)
+    recall = bench.soil_recall_by_district(predicted, materials, districts, ("a", "b", "c"))
+    assert recall == pytest.approx({"a": 2 / 3, "c": 0.0})  # district b holds no soil
+
+
+def test_the_controls_table_pairs_each_control_with_its_plain_variant() -> None:
+    def record(seed, miou, clutter, recall, labels=None):
+        r = {
+            "seed": seed,
+            "labelled_md5": "m1",
+            "labelled_images": 64,
+            "overrides": [],
+            "deterministic": {"miou": miou, "per_class_iou": {"clutter": clutter}},
+            "test_soil_recall_by_district": {"construction": recall},
+        }
+        return r | ({"labels": labels} if labels else {})
+
+    what = "pixels of SOIL in fields ignored"
+    data = {
+        "plain": {1: {0: record(0, 0.50, 0.10, 0.02), 1: record(1, 0.52, 0.14, 0.04)}},
+        "control": {1: {0: record(0, 0.54, 0.40, 0.62, what), 1: record(1, 0.54, 0.44, 0.64, what)}},
+        "older": {1: {0: {**record(0, 0.5, 0.1, 0.0), "test_soil_recall_by_district": None}}},
+    }
+    del data["older"][1][0]["test_soil_recall_by_district"]  # measured without the soil recall: left out
+    lines = bench.controls_table(data).splitlines()
+    assert len(lines) == 4 and not any(line.startswith("| older") for line in lines)
+    control = lines[3].split(" | ")
+    assert control[1] == what and control[7] == "plain (n = 2)"
+    # paired differences: mIoU +0.04 and +0.02, clutter +0.30 both, construction recall +0.60 both
+    assert control[8].startswith("+0.030 ± ") and control[9] == "+0.300 ± 0.000"
+    assert control[10].startswith("construction +0.600 ± 0.000")
+
+
+@pytest.mark.parametrize(
+    ("ignore", "extra", "message"),
+    [
+        (["SAND"], {}, "--control SAND: not a material"),
+        ([], {}, "--control without materials .* needs --variant"),
+        ([], {"variant": "plain", "in_districts": ["fields"]}, "not --in-district"),
+    ],
+)
+def test_a_wrong_control_is_named(tmp_path, ignore, extra, message) -> None:
+    with pytest.raises(SystemExit, match=message):
+        bench.control(tmp_path, ignore, [1], [0], **extra)

@@ -85,3 +85,13 @@ def test_a_labelled_set_without_a_dvc_lock_is_named_by_its_files(tmp_path) -> No
     ImageSet(np.zeros((2, 8, 8, 3), np.uint8), labels).save(tmp_path / "c")
     a, b, c = (bench._files_md5(tmp_path / name) for name in "abc")
     assert a == b and a != c and a.startswith("files:")
+
+
+def test_a_finished_result_of_another_labelled_set_is_refused(tmp_path) -> None:
+    """A variant's folder holds one run's sets: a result of another run's set under the same name would be
+    taken as done and paired wrongly, so it stops the measurement, naming the file."""
+    target = tmp_path / "i01_s0.json"
+    target.write_text('{"labelled_md5": "files:aaa"}')
+    bench.refuse_another_set(target, "files:aaa", "labelled_01 of run")  # the same set: kept
+    with pytest.raises(SystemExit, match=r"i01_s0.json: measured on another labelled set \(files:aaa\)"):
+        bench.refuse_another_set(target, "files:bbb", "labelled_01 of run")
