@@ -7,7 +7,8 @@
 # rebuilt from the records), other changes in the checkout stay as they are: nothing is staged before its
 # own commit (a commit made by hand meanwhile takes none of its files), and docs/planning.md, whose study
 # table it rebuilds, is left out of its commit while it holds an edit by hand (that edit's commit takes
-# the table too).
+# the table too). While the report code (src/ippal/report) holds uncommitted changes it commits nothing, so
+# that every committed report comes from committed code; the records are committed the round after.
 #
 #   bash scripts/collect_studies.sh /work/study/sweeps 600 &   # the queue's sweeps, every 10 minutes
 #   bash scripts/collect_studies.sh sweeps                     # once
@@ -31,6 +32,9 @@ while true; do
     n="$(git status --porcelain --untracked-files=all -- 'docs/studies/*/jobs/*.json' | wc -l)"
     if [[ "$n" -eq 0 ]]; then
         git checkout -q -- 'docs/studies/*/report*'  # a collect rebuilds its study's report: nothing new
+    elif [[ -n "$(git status --porcelain --untracked-files=all -- src/ippal/report)" ]]; then
+        # the reports would come from code no commit holds: the records wait (in the working tree) until it is
+        echo "collect_studies: src/ippal/report holds uncommitted changes: $n records not committed until they are" >&2
     else
         reports=(docs/studies/*/report* docs/findings.md docs/findings.json)
         if git diff --quiet -- docs/planning.md; then

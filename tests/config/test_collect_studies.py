@@ -47,6 +47,8 @@ def repo(tmp_path: Path) -> Path:
     (repo / "docs" / "findings.json").write_text("{}\n")
     (repo / "docs" / "planning.md").write_text("prose\ntable: 1\n")
     (repo / "other.txt").write_text("first\n")
+    (repo / "src" / "ippal" / "report").mkdir(parents=True)
+    (repo / "src" / "ippal" / "report" / "study.py").write_text("# report code\n")
     (repo / ".gitignore").write_text(".venv/\n")
     git(repo, "init", "-q")
     git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "add", "-A")
@@ -96,3 +98,15 @@ def test_no_new_record_no_commit(repo):
     collect(repo)
     assert git(repo, "log", "--format=%s").split("\n")[0] == "start"
     assert (repo / "docs" / "studies" / "study_x" / "report.md").read_text() == "a.json\n"
+
+
+def test_records_wait_while_the_report_code_is_uncommitted(repo):
+    """A report built from code no commit holds could not be rebuilt from the commit that holds it."""
+    (repo.parent / "sweeps" / "study_x" / "b.json").write_text("{}")
+    (repo / "src" / "ippal" / "report" / "study.py").write_text("# report code, edited\n")
+    result = collect(repo)
+    assert "src/ippal/report holds uncommitted changes: 1 records not committed" in result.stderr
+    assert git(repo, "log", "--format=%s").split("\n")[0] == "start"
+    git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-am", "report code")
+    collect(repo)
+    assert git(repo, "log", "--format=%s", "-1").startswith("study records: 1 collected")
