@@ -6,8 +6,10 @@ config (the run's ``train`` section with ``key=value`` overrides), and evaluates
 test set with one pass (``deterministic``, the study evaluator) and with MC dropout (T = 8). One JSON per
 (variant, iteration, seed) in ``docs/benchmarks/retrain_spread/<variant>/``; a finished one is never run
 again, so an interrupted measurement resumes. A variant may instead re-train the same images with other
-labels (``measure``'s ``relabel``, e.g. ``benchmarks/clutter_materials.py --control``): its records say so
-(``labels``) and it pairs with the plain variant like an override, never standing in for it.
+labels (``measure``'s ``relabel``, e.g. ``benchmarks/clutter_materials.py --control``) or with more images
+(``--rehearse N``: N images of the run's pre-training set added to every labelled set, the same N for every
+seed): its records say so (``labels``) and it pairs with the plain variant like an override, never
+standing in for it.
 
 Without ``--variant`` the script prints, from the committed files only, per variant: per iteration the
 mean test mIoU with its 95 % t-interval and the standard deviation over seeds, and the superset losses:
@@ -21,6 +23,7 @@ pixels (recorded with each result; "-" for results measured before it was).
 Usage:
     python benchmarks/retrain_spread.py --variant baseline --run . --iterations 5 6 7 8 9 --seeds 0 1 2 3 4
     python benchmarks/retrain_spread.py --variant steps600 train.max_steps=600 ...
+    python benchmarks/retrain_spread.py --variant rehearse68 --rehearse 68 --run <run> --iterations 0 1
     python benchmarks/retrain_spread.py            # the tables
 """
 
@@ -60,8 +63,8 @@ def measure(
 ) -> None:
     """Re-train and evaluate every missing (iteration, seed) of ``variant``; write one JSON each.
 
-    ``relabel``: (what it does, a function that changes a labelled set's labels before training), for a
-    variant that re-trains the same images with other labels; recorded as ``labels``. ``measure_more``: a
+    ``relabel``: (what it does, a function that changes a labelled set's labels or images before training),
+    for a variant that re-trains the same set otherwise; recorded as ``labels``. ``measure_more``: a
     function of each re-trained network whose entries are added to its record (more test measurements).
 
     A result already in the variant's folder is kept, and refused (SystemExit) where it was trained on
@@ -146,6 +149,22 @@ def measure(
             f"{result.seconds:.0f} s, test mIoU {record['deterministic']['miou']:.3f} (1 pass), "
             f"{record['mc8']['miou']:.3f} (MC 8)"
         )
+
+
+def rehearsal(run: Path, images: int) -> tuple[str, Callable[[ImageSet], ImageSet]]:
+    """``measure``'s ``relabel`` that adds ``images`` images of the run's pre-training set (drawn without
+    replacement by a fixed seed, so every seed and set gets the same ones) to a labelled set."""
+    import numpy as np
+
+    from ippal.core.imageset import ImageSet
+    from ippal.pipeline.layout import Layout
+
+    pretrain = ImageSet.load(Layout(run).set("pretrain"), require_labels=True)
+    if not 0 < images <= len(pretrain):
+        raise SystemExit(f"--rehearse {images}: expected 1 to {len(pretrain)} (the images of {run}'s pre-training set)")
+    chosen = np.sort(np.random.default_rng(0).choice(len(pretrain), images, replace=False))
+    added = pretrain.subset(chosen)
+    return f"plus {images} pre-training images (rehearsal)", lambda labelled: labelled.concatenate(added)
 
 
 def refuse_another_set(target: Path, labelled_md5: str, what: str) -> None:
@@ -356,10 +375,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--iterations", type=int, nargs="+", default=[5, 6, 7, 8, 9])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--evaluator", choices=("deterministic", "mc8"), default="deterministic")
+    parser.add_argument(
+        "--rehearse", type=int, metavar="N", help="with --variant: add N pre-training images to every labelled set"
+    )
     args = parser.parse_args(argv)
     if args.variant:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
-        measure(args.run.resolve(), args.variant, args.overrides, args.iterations, args.seeds)
+        run = args.run.resolve()
+        relabel = rehearsal(run, args.rehearse) if args.rehearse is not None else None
+        measure(run, args.variant, args.overrides, args.iterations, args.seeds, relabel=relabel)
     else:
         report(args.evaluator)
 

@@ -95,3 +95,24 @@ def test_a_finished_result_of_another_labelled_set_is_refused(tmp_path) -> None:
     bench.refuse_another_set(target, "files:aaa", "labelled_01 of run")  # the same set: kept
     with pytest.raises(SystemExit, match=r"i01_s0.json: measured on another labelled set \(files:aaa\)"):
         bench.refuse_another_set(target, "files:bbb", "labelled_01 of run")
+
+
+def test_rehearsal_adds_the_same_pre_training_images_to_every_set(tmp_path) -> None:
+    from ippal.pipeline.layout import Layout
+
+    meta = {"classes": {"names": ["a", "b"], "ignore_index": 255}}
+    pretrain = ImageSet(
+        np.arange(5, dtype=np.uint8).reshape(5, 1, 1, 1).repeat(3, axis=3), np.ones((5, 1, 1), np.uint8), meta=meta
+    )
+    pretrain.save(Layout(tmp_path).set("pretrain"))
+    what, add = bench.rehearsal(tmp_path, 2)
+    assert what == "plus 2 pre-training images (rehearsal)"
+    labelled = ImageSet(np.full((3, 1, 1, 3), 9, np.uint8), np.zeros((3, 1, 1), np.uint8), meta=meta)
+    first, second = add(labelled), add(labelled.subset([0]))
+    assert len(first) == 5 and len(second) == 3
+    assert first.images[:3, 0, 0, 0].tolist() == [9, 9, 9]  # the labelled set first, unchanged
+    added = first.images[3:, 0, 0, 0].tolist()
+    assert added == second.images[1:, 0, 0, 0].tolist() and len(set(added)) == 2 and set(added) <= set(range(5))
+    assert first.labels[3:].tolist() == [[[1]], [[1]]]
+    with pytest.raises(SystemExit, match="--rehearse 6: expected 1 to 5"):
+        bench.rehearsal(tmp_path, 6)
