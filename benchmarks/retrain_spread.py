@@ -335,8 +335,22 @@ def report(evaluator: str) -> None:
             mean, half = interval(diffs)
             paired = f"vs {reference}: {mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
         print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} | {paired} |")
-    print("\nPer-class IoU sd over seeds (mean over iterations)\n")
-    classes = sorted(next(iter(next(iter(next(iter(data.values())).values())).values()))[evaluator]["per_class_iou"])
+    for classes, variants in class_sets(data, evaluator).items():
+        class_tables({v: data[v] for v in variants}, list(classes), evaluator)
+
+
+def class_sets(data: dict[str, dict[int, dict[int, dict]]], evaluator: str) -> dict[tuple[str, ...], list[str]]:
+    """{the classes of a world (sorted): its variants}: variants of different worlds have their own tables."""
+    out: dict[tuple[str, ...], list[str]] = {}
+    for variant, by_iteration in data.items():
+        first = next(iter(next(iter(by_iteration.values())).values()))
+        out.setdefault(tuple(sorted(first[evaluator]["per_class_iou"])), []).append(variant)
+    return out
+
+
+def class_tables(data: dict[str, dict[int, dict[int, dict]]], classes: list[str], evaluator: str) -> None:
+    """The per-class tables of variants with the same ``classes``: sd over seeds, and mean IoU with shares."""
+    print(f"\nPer-class IoU sd over seeds (mean over iterations): {', '.join(data)}\n")
     print("| variant | " + " | ".join(classes) + " |")
     print("|---|" + "---|" * len(classes))
     for variant, by_iteration in data.items():

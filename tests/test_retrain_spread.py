@@ -116,3 +116,11 @@ def test_rehearsal_adds_the_same_pre_training_images_to_every_set(tmp_path) -> N
     assert first.labels[3:].tolist() == [[[1]], [[1]]]
     with pytest.raises(SystemExit, match="--rehearse 6: expected 1 to 5"):
         bench.rehearsal(tmp_path, 6)
+
+
+def test_variants_of_different_worlds_get_their_own_class_tables() -> None:
+    def variant(classes: list[str]) -> dict:
+        return {0: {0: {"deterministic": {"per_class_iou": dict.fromkeys(classes, 0.5)}}}}
+
+    data = {"a": variant(["car", "tree"]), "b": variant(["water", "land"]), "c": variant(["tree", "car"])}
+    assert bench.class_sets(data, "deterministic") == {("car", "tree"): ["a", "c"], ("land", "water"): ["b"]}
