@@ -293,9 +293,13 @@ def report(evaluator: str) -> None:
     if not data:
         sys.exit(f"no results in {RESULTS}; run with --variant first")
     print(f"Test mIoU of re-training one labelled set with different seeds (evaluator: {evaluator})\n")
-    print("| variant | iteration | images | seeds | mean mIoU +- 95 % CI | sd | min-max | val mIoU | steps | s/run |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| variant | iteration | images | seeds | mean mIoU +- 95 % CI | sd | min-max | val mIoU | steps | s/run "
+        "| paired vs its reference +- 95 % CI |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for variant, by_iteration in data.items():
+        reference = reference_of(variant, data)
         for iteration, runs in sorted(by_iteration.items()):
             values = [r[evaluator]["miou"] for r in runs.values()]
             mean, half = interval(values)
@@ -306,7 +310,8 @@ def report(evaluator: str) -> None:
                 f"| {sd:.3f} | {min(values):.3f}-{max(values):.3f} "
                 f"| {statistics.fmean(r['val_miou'] for r in runs.values()):.3f} "
                 f"| {statistics.fmean(r['steps'] for r in runs.values()):.0f} "
-                f"| {statistics.fmean(r['seconds'] for r in runs.values()):.0f} |"
+                f"| {statistics.fmean(r['seconds'] for r in runs.values()):.0f} "
+                f"| {_paired(by_iteration, iteration, data, reference, evaluator)} |"
             )
     print(f"\nSuperset losses: re-training on iteration i + 1's superset scoring > {DROP} below iteration i\n")
     print(
@@ -323,20 +328,30 @@ def report(evaluator: str) -> None:
         ]
         pooled = math.sqrt(statistics.fmean(s * s for s in sds)) if sds else math.nan
         share = bad / pairs if pairs else math.nan
-        paired = "-"
-        reference = reference_of(variant, data)
-        if reference is not None:
-            theirs = _by_set_and_seed(data[reference])
-            diffs = [
-                r[evaluator]["miou"] - theirs[key][evaluator]["miou"]
-                for key, r in _by_set_and_seed(by_iteration).items()
-                if key in theirs
-            ]
-            mean, half = interval(diffs)
-            paired = f"vs {reference}: {mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
+        paired = _paired(by_iteration, None, data, reference_of(variant, data), evaluator)
         print(f"| {variant} | {bad} / {pairs} | {share:.2f} | {mean_loss:+.3f} | {pooled:.3f} | {paired} |")
     for classes, variants in class_sets(data, evaluator).items():
         class_tables({v: data[v] for v in variants}, list(classes), evaluator)
+
+
+def _paired(
+    by_iteration: dict[int, dict[int, dict]],
+    iteration: int | None,
+    data: dict[str, dict[int, dict[int, dict]]],
+    reference: str | None,
+    evaluator: str,
+) -> str:
+    """A variant's mean test mIoU paired with ``reference`` on the same labelled sets and seeds, over one
+    ``iteration`` (None: all of them), with its 95 % t half-width; "-" without a reference or shared pairs."""
+    if reference is None:
+        return "-"
+    theirs = _by_set_and_seed(data[reference])
+    mine = _by_set_and_seed(by_iteration if iteration is None else {iteration: by_iteration[iteration]})
+    diffs = [r[evaluator]["miou"] - theirs[key][evaluator]["miou"] for key, r in mine.items() if key in theirs]
+    if not diffs:
+        return "-"
+    mean, half = interval(diffs)
+    return f"vs {reference}: {mean:+.3f} +- {half:.3f} (n = {len(diffs)})"
 
 
 def class_sets(data: dict[str, dict[int, dict[int, dict]]], evaluator: str) -> dict[tuple[str, ...], list[str]]:
