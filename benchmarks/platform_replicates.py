@@ -47,7 +47,9 @@ SUPERSEDED = Path("docs/benchmarks/platform_replicates/superseded")
 same job has the same record name), kept so that they still pair with the re-run: the synthetic labelling
 study's 30 jobs of the Xeon (2026-12-15), run again on the AVX2 AMD EPYC from 2026-12-24, and the dubai
 labelling study's 42 jobs of the AVX2 AMD EPYC (seeds 0-2; its seeds 1-2 run again on the family-26 AVX-512
-AMD EPYC from 2026-12-24; seed 0's 18 are kept too, so that the folder holds that run whole)."""
+AMD EPYC from 2026-12-24; seed 0's 18 are kept too, so that the folder holds that run whole), and the
+planner studies' part 1 of the Xeon (21 jobs per world, seeds 0-2), run again or copied on the AVX-512 AMD
+EPYC by the whole planner grid from 2026-12-24."""
 
 
 def _record_paths(roots: Sequence[Path]) -> list[tuple[str, JobRecord]]:

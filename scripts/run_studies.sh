@@ -11,8 +11,9 @@
 # study's part 1 (planners with the controls), the acquisition grid's seeds 0-2 and the labelling study
 # (dense vs sparse pixels of four annotators, with and without pseudo labels), synthetic, then the same
 # on dubai; then the synthetic world's
-# acquisition seeds 3-4, the rest of the planner study (seeds 3-4, frontier, local, the random planners)
-# and the mapping ablation; then, dubai at seeds 0-2, the planner study's part 2 (C3: the local planner)
+# acquisition seeds 3-4, the planner study's whole grid (frontier, local, the random planners, and
+# part 1's jobs again on this CPU; seeds 0-2, then 3-4) and the mapping ablation; then, dubai at seeds
+# 0-2, the planner study's whole grid (C3: the local planner; part 1's jobs copied from the acquisition grid)
 # and the mapping ablation (C2), so that C1-C4 are judged on both worlds; the robustness axes last,
 # synthetic, then dubai (added 2026-12-24: most of dubai's C1 effect is one class that coverage's first
 # mission from the default corner misses, so the start corners decide how far that effect holds).
@@ -25,14 +26,14 @@
 # 1.28x as many images per second as one 2-thread job (docs/benchmarks.md, "Parallel study jobs"). A CPU
 # result repeats bit for bit only at its thread count (job.json and the records keep it), and comparisons
 # pair jobs of the same seed, so every job of one seed that a comparison pairs runs with one launcher. The
-# synthetic world's seeds 0-2 of the planner study's part 1 and of the acquisition grid ran one job at a
-# time on the Xeon and keep that launcher (they are only restored now); every other row runs two at a
-# time: the planner study's seeds 0-2 (part 2 with part 1 run again beside it: on another platform part 1
-# cannot be restored, see Platforms), seeds 3-4 of the acquisition grid and of the planner study, the
-# mapping and robustness studies (seeds 3-5 on the synthetic world: they copy the planner study's seeds
-# 3-4), the labelling study and every study on dubai. (Were the Xeon's records ever matched by a machine
-# again, ippal.config.platform.LEGACY, the planner study's seeds 0-2 would pair with part 1's serial
-# jobs and should go back to serial.) Each parallel sweep follows a serial pass with
+# synthetic world's seeds 0-2 of the acquisition grid ran one job at a time on the Xeon and keep that
+# launcher (they are only restored now); every other row runs two at a time: the planner study's part 1
+# (its synthetic seeds 0-2 ran one at a time on the Xeon too, but no machine can extend them: see
+# Platforms), the planner study's whole grid (seeds 0-2 with part 1's jobs again, then 3-4), seeds 3-4
+# of the acquisition grid, the mapping and robustness studies (seeds 3-5 on the synthetic world: they
+# copy the planner study's seeds 3-4), the labelling study and every study on dubai. (Were the Xeon's
+# records ever matched by a machine again, ippal.config.platform.LEGACY, the acquisition grid's seeds
+# 0-2 would still pair only with serial jobs.) Each parallel sweep follows a serial pass with
 # sweep.shared_only=true that computes its shared stages (tile_dataset, pretrain) with every core.
 #
 # Platforms: a CPU result repeats only on the same kind of CPU (ippal.config.platform), and reports pair only
@@ -40,7 +41,8 @@
 # a seed all of whose jobs have results of one platform takes them (a finished row is only restored, on any
 # machine); a seed with a job to run runs here whatever another platform made (a row that a later row
 # extends at the same seeds, the planner study's part 1, is restored here and run again by that later
-# row). The labelling study was two rows per world until 2026-12-24 (dense, random and uncertainty
+# row, whose grid holds it: until 2026-12-24 the whole grid excluded part 1's jobs, so its seeds 0-2 ran
+# here the other planners only, which paired with no coverage, CMA-ES or MCTS job of theirs). The labelling study was two rows per world until 2026-12-24 (dense, random and uncertainty
 # first, then impurity and superpixels, into one sweep folder): its second row ran the first's seeds on no
 # machine again, so its jobs would never pair with the first's made on another platform; one grid per
 # world does.
@@ -50,7 +52,7 @@ only="${1:-}"
 parallel="${IPPAL_STUDY_JOBS:-2}"
 [[ "$parallel" =~ ^[1-9][0-9]*$ ]] || { echo "IPPAL_STUDY_JOBS=$parallel: expected a whole number >= 1" >&2; exit 2; }
 queue=(  # world:preset:study:override:launcher (dubai: seeds 0-2 in <study>_dubai)
-    synthetic:study_planners_core:study_planners::serial
+    synthetic:study_planners_core:study_planners::parallel
     synthetic:study_acquisition:study_acquisition:seed=0,1,2:serial
     synthetic:study_labelling:study_labelling::parallel
     dubai:study_planners_core:study_planners::parallel

@@ -6,7 +6,8 @@
 # results): it runs with bald_mc only and the report takes it as the reference of every acquisition.
 # 21 jobs (27 grid points, 6 excluded), about 1.75 h at ~5 min/job. The seed varies slowest, so
 # seed 0 of every group finishes first.
-#   python -m ippal.sweep -m experiment=study_planners_core      # then part 2, the same sweep folder:
+#   python -m ippal.sweep -m experiment=study_planners_core      # then the whole grid, the same sweep folder
+#                                                                # (it copies these 21 jobs):
 #   python -m ippal.sweep -m experiment=study_planners
 #   python -m ippal.report.study --collect sweeps/study_planners docs/studies/study_planners
 #   python -m ippal.report.study docs/studies/study_planners     # the report from the committed records

@@ -82,9 +82,9 @@ def test_the_decisive_studies_come_first_and_every_claim_gets_both_worlds(tmp_pa
 def test_rows_finished_one_at_a_time_keep_their_launcher_and_the_others_run_two_at_a_time(tmp_path):
     run = sweeps(queue(tmp_path).stdout)
     for line in run:  # jobs of one seed that a comparison pairs run with one launcher
-        # the synthetic seeds 0-2 of the planner study's part 1 and the acquisition grid ran one at a time
-        # (and are only restored); the planner study's seeds 0-2 run part 1 again beside part 2
-        finished_serial = line.startswith(("experiment=study_planners_core", "experiment=study_acquisition"))
+        # the synthetic seeds 0-2 of the acquisition grid ran one at a time (and are only restored); the
+        # planner study's part 1 did too, but it runs again on this CPU in its whole grid, two at a time
+        finished_serial = line.startswith("experiment=study_acquisition")
         serial = "dataset=dubai" not in line and finished_serial and bool(seeds_of(line) & {0, 1, 2})
         assert (JOBLIB not in line) == serial, line
         if not serial:

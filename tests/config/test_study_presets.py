@@ -47,11 +47,10 @@ def key(job: dict) -> tuple:
     return job["planner.name"], job["acquisition.name"], job["seed"]
 
 
-def test_planner_study_runs_each_job_once_and_the_decisive_ones_first():
-    core, rest = jobs("study_planners_core"), jobs("study_planners")
+def test_planner_study_holds_part_1_in_its_whole_grid_and_the_decisive_jobs_come_first():
+    core, whole = jobs("study_planners_core"), jobs("study_planners")
     assert len(core) == stated_count("study_planners_core") == 21
-    assert len(rest) == stated_count("study_planners") == 54
-    assert not {key(j) for j in core} & {key(j) for j in rest}, "part 2 repeats no job of part 1"
+    assert len(whole) == stated_count("study_planners") == 75
     wanted = {
         (p, a, s)
         for p in ("coverage", "cmaes", "mcts", "frontier", "local", "local_random", "global_random")
@@ -59,9 +58,11 @@ def test_planner_study_runs_each_job_once_and_the_decisive_ones_first():
         for s in range(5)
         if a == "bald_mc" or p not in MAP_FREE
     }
-    assert {key(j) for j in core} | {key(j) for j in rest} == wanted
+    assert len(whole) == len({key(j) for j in whole}) and {key(j) for j in whole} == wanted
+    # Part 1's jobs are in the whole grid, so that a seed whose part 1 another CPU made runs it again here
+    # beside the other planners (sweep.other_platforms=seed) and its comparisons pair.
     assert {key(j) for j in core} == {(p, a, s) for p, a, s in wanted if p in ("coverage", "cmaes", "mcts") and s < 3}
-    assert [j["seed"] for j in rest] == sorted(j["seed"] for j in rest), "seeds 0-2 before 3-4"
+    assert [j["seed"] for j in whole] == sorted(j["seed"] for j in whole), "seeds 0-2 before 3-4"
 
 
 def test_acquisition_study_runs_coverage_once_per_seed():
