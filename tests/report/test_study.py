@@ -343,3 +343,25 @@ def test_jobs_of_two_platforms_are_not_paired(tmp_path):
         Comparison("cmaes vs coverage", {"planner": "cmaes", "acquisition": "bald_mc"}, {"planner": "coverage"}),
     )
     assert result["seeds"] == [0, 1] and result["other_platform_pairs"] == 1
+
+
+def test_a_group_of_one_seed_renders_from_the_report_json(tmp_path):
+    """A group with one seed has no interval: its NaN half width goes to JSON as null and comes back None;
+    the table that pages embed from report.json shows the mean alone (a TypeError before)."""
+    from ippal.core.jsonio import read_json, write_json
+    from ippal.report.stats import Interval
+    from ippal.report.study_text import table_lines
+
+    folder = tmp_path / "study_small"
+    shutil.copytree(FIXTURE, folder)
+    for path in (folder / "jobs").glob("*.json"):
+        data = json.loads(path.read_text())
+        if (data["config"]["planner"], data["config"]["acquisition"]) == ("cmaes", "random") and data["config"]["seed"]:
+            path.unlink()
+    write_json(tmp_path / "summary.json", study.build(folder))
+    summary = read_json(tmp_path / "summary.json")
+    single = summary["groups"]["cmaes / random"]["auc_miou"]
+    assert single["n"] == 1 and single["half"] is None
+    assert Interval.from_dict(single).text() == f"{AUC['cmaes / random'][0]:.3f}"
+    (row,) = [line for line in table_lines(summary) if line.startswith("| cmaes / random |")]
+    assert f"| {AUC['cmaes / random'][0]:.3f} |" in row

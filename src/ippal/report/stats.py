@@ -40,6 +40,13 @@ class Interval:
             "n": self.n,
         }
 
+    @classmethod
+    def from_dict(cls, data: Mapping[str, float | int | None]) -> Interval:
+        """The interval :meth:`to_dict` gave, as read back from JSON, where a NaN was written as null
+        (:func:`ippal.core.jsonio.write_json`): one value's ``half`` and ``std`` come back NaN."""
+        number = {k: math.nan if data[k] is None else float(data[k]) for k in ("mean", "half", "std")}
+        return cls(n=int(data["n"] or 0), **number)
+
     def text(self, digits: int = 3) -> str:
         """``0.512 ± 0.021`` (the interval's half width), ``0.512`` for one value, ``n/a`` for none."""
         if self.n == 0 or not math.isfinite(self.mean):

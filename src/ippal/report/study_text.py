@@ -18,7 +18,7 @@ REPORT_STEM = {"images": "report", "pixels": "report_pixels"}
 def _diff_text(versus: dict[str, Any] | None, key: str) -> str:
     if not versus:
         return "—"
-    d = Interval(**{k: versus[key][k] for k in ("mean", "half", "std", "n")})
+    d = Interval.from_dict(versus[key])
     apart = versus.get("other_platform_seeds")
     seeds = ", ".join(map(str, apart or []))
     unpaired = f"; seed{'' if len(apart or []) == 1 else 's'} {seeds} not paired: other platforms" if apart else ""
@@ -41,7 +41,7 @@ def _interval_text(data: dict[str, Any], unrecorded: bool = False) -> str:
     """The interval's text; "not recorded" for none where ``unrecorded`` (the group's jobs lack the cost)."""
     if unrecorded and data["n"] == 0:
         return NOT_RECORDED
-    return Interval(**{k: data[k] for k in ("mean", "half", "std", "n")}).text()
+    return Interval.from_dict(data).text()
 
 
 def _reach_text(reach: dict[str, Any] | None, cost: str = "images") -> str:
