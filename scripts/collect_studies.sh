@@ -21,6 +21,13 @@ interval="${2:-0}"
 # shellcheck disable=SC1091
 . .venv/bin/activate
 export OMP_NUM_THREADS=1 IPPAL_PROGRESS=0 MLFLOW_DISABLE_TELEMETRY=true DO_NOT_TRACK=true DVC_NO_ANALYTICS=1
+rebuild_reports() {  # every study report and docs/findings.*, the labelling studies' pixel-cost reports too
+    python -m ippal.report.study --all docs/studies > /dev/null || return 1
+    local study
+    for study in docs/studies/study_labelling*/; do
+        python -m ippal.report.study --cost pixels "$study" > /dev/null || return 1
+    done
+}
 while true; do
     for sweep in "$sweeps"/study_*/; do
         [[ -d "$sweep" ]] || continue
@@ -42,14 +49,15 @@ while true; do
         else
             echo "collect_studies: docs/planning.md holds an edit by hand: its study table is not committed here" >&2
         fi
-        python -m ippal.report.study --all docs/studies > /dev/null
-        for study in docs/studies/study_labelling*/; do
-            python -m ippal.report.study --cost pixels "$study" > /dev/null
-        done
-        git add docs/studies/*/jobs/*.json "${reports[@]}"
-        git commit -q -m "study records: $n collected from $sweeps ($(date +%H:%M)), reports rebuilt" \
-            -- docs/studies/*/jobs "${reports[@]}"
-        echo "$(date +%H:%M) committed $n records"
+        if ! rebuild_reports; then
+            # the loop goes on: the records wait in the working tree until a rebuild succeeds
+            echo "collect_studies: rebuilding the reports failed (its error above): $n records not committed" >&2
+        else
+            git add docs/studies/*/jobs/*.json "${reports[@]}"
+            git commit -q -m "study records: $n collected from $sweeps ($(date +%H:%M)), reports rebuilt" \
+                -- docs/studies/*/jobs "${reports[@]}"
+            echo "$(date +%H:%M) committed $n records"
+        fi
     fi
     [[ "$interval" -gt 0 ]] || break
     sleep "$interval"

@@ -17,7 +17,8 @@ STUB = """#!/bin/sh
 case "$3" in
   --collect) mkdir -p "$5/jobs"; for job in "$4"/*.json; do [ -e "$job" ] && cp "$job" "$5/jobs/"; done
              ls "$5/jobs" > "$5/report.md" ;;
-  --all) for d in "$4"/*/; do ls "$d/jobs" > "$d/report.md"; done
+  --all) [ -e FAIL_REBUILD ] && { echo "rebuild failed" >&2; exit 1; }
+         for d in "$4"/*/; do ls "$d/jobs" > "$d/report.md"; done
          ls "$4"/*/jobs > docs/findings.md; echo "{}" > docs/findings.json
          sed -i "s/^table:.*/table: $(ls "$4"/*/jobs/*.json | wc -l)/" docs/planning.md ;;
 esac
@@ -108,5 +109,18 @@ def test_records_wait_while_the_report_code_is_uncommitted(repo):
     assert "src/ippal/report holds uncommitted changes: 1 records not committed" in result.stderr
     assert git(repo, "log", "--format=%s").split("\n")[0] == "start"
     git(repo, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-am", "report code")
+    collect(repo)
+    assert git(repo, "log", "--format=%s", "-1").startswith("study records: 1 collected")
+
+
+def test_a_failed_rebuild_commits_nothing_and_the_loop_goes_on(repo):
+    """A report error (as on 2026-12-24, a group of one seed) must not end the loop beside the queue: the
+    records wait in the working tree, and the next round that rebuilds commits them."""
+    (repo.parent / "sweeps" / "study_x" / "b.json").write_text("{}")
+    (repo / "FAIL_REBUILD").write_text("")
+    result = collect(repo)  # check=True: the script ends normally
+    assert "rebuilding the reports failed (its error above): 1 records not committed" in result.stderr
+    assert git(repo, "log", "--format=%s").split("\n")[0] == "start"
+    (repo / "FAIL_REBUILD").unlink()
     collect(repo)
     assert git(repo, "log", "--format=%s", "-1").startswith("study records: 1 collected")
