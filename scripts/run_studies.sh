@@ -42,8 +42,8 @@
 # machine); a seed with a job to run runs here whatever another platform made (a row that a later row
 # extends at the same seeds, the planner study's part 1, is restored here and run again by that later
 # row, whose grid holds it: until 2026-12-24 the whole grid excluded part 1's jobs, so its seeds 0-2 ran
-# here the other planners only, which paired with no coverage, CMA-ES or MCTS job of theirs). The labelling study was two rows per world until 2026-12-24 (dense, random and uncertainty
-# first, then impurity and superpixels, into one sweep folder): its second row ran the first's seeds on no
+# here the other planners only, which paired with no coverage, CMA-ES or MCTS job of theirs). The
+# labelling study was two rows per world until 2026-12-24 (dense, random and uncertainty first, then impurity and superpixels, into one sweep folder): its second row ran the first's seeds on no
 # machine again, so its jobs would never pair with the first's made on another platform; one grid per
 # world does.
 set -euo pipefail
