@@ -221,6 +221,37 @@ def test_collect_keeps_the_job_that_ran_over_its_copy_and_its_restored_twin(tmp_
     assert record.reused_from is None and record.threads == 2
 
 
+def test_collect_keeps_the_seeds_platform_over_a_restored_record_of_another_machine(tmp_path):
+    """A grid that restores an older grid first can hold, at one seed, the same job twice: restored from a
+    record another machine made, and copied from this machine's study (as the dubai planner study did on
+    2026-12-25). The other jobs of that seed ran here, so only the copy pairs with them: it must win over the
+    restored record, which the provenance order alone would take."""
+    shared = tmp_path / "sweeps" / "shared" / "pretrain-abc"
+    base = ["pretrain.enabled=false", "seed=1"]
+    sweep = tmp_path / "sweeps" / "a"
+    here = {"cpu_vendor": "AuthenticAMD", "cpu_model": "AMD EPYC", "machine": "x86_64", "torch": "2.13.0+cpu"}
+    other = {**here, "cpu_vendor": "GenuineIntel", "cpu_model": "Intel Xeon"}
+    for name, planner, extra in (
+        ("0-frontier", "frontier", {"platform": here}),
+        ("1-cmaes-restored", "cmaes", {"platform": other, "restored_from": "elsewhere"}),
+        ("2-cmaes-copy", "cmaes", {"platform": here, "reused_from": "elsewhere"}),
+    ):
+        _fake_job(sweep / name, shared, [*base, f"planner={planner}"], [(0, 0.3), (10, 0.5)], threads=1)
+        job = sweep / name / "job.json"
+        job.write_text(json.dumps({**json.loads(job.read_text()), **extra}))
+    assert record_of(sweep / "1-cmaes-restored").platform_key != record_of(sweep / "2-cmaes-copy").platform_key
+    dest = tmp_path / "out"
+    assert len(collect(sweep, dest)) == 2
+    keys = {r.config["planner"]: r.platform_key for r in load_records(dest)}
+    assert keys["cmaes"] == keys["frontier"] == record_of(sweep / "0-frontier").platform_key
+    # With no job run here at that seed, nothing says which platform the seed is: the restored record wins.
+    shutil.rmtree(sweep / "0-frontier")
+    shutil.rmtree(dest)
+    collect(sweep, dest)
+    (record,) = load_records(dest)
+    assert record.platform_key == record_of(sweep / "1-cmaes-restored").platform_key
+
+
 def test_bad_records_are_named(tmp_path):
     with pytest.raises(DataError, match="no job records"):
         load_records(tmp_path)

@@ -296,8 +296,11 @@ def finished_jobs(sweep_dir: Path) -> list[tuple[Path, JobRecord]]:
 
     A finished job has its job record, ``metrics/evaluation.json`` and results of its own ``params.yaml``.
     One job held twice (a copy beside the folder it was copied from, as a renumbered grid leaves them) is
-    taken once: the folder in which it ran, then a restored one, then a copy; of two alike, the last by path
-    (as one folder per job would give). Unfinished folders are logged and left out.
+    taken once: first a folder of the platform that the jobs which ran in this sweep at its seed have (a
+    comparison pairs only jobs of one platform, so a seed's restored record of another machine, beside the
+    same job copied from this machine's study, must not win); then the folder in which it ran, then a
+    restored one, then a copy; of two alike, the last by path (as one folder per job would give).
+    Unfinished folders are logged and left out.
     """
     sweep_dir = Path(sweep_dir)
     folders = sorted({p.parent for p in sweep_dir.glob("**/params.yaml") if (p.parent / "metrics").is_dir()})
@@ -305,9 +308,20 @@ def finished_jobs(sweep_dir: Path) -> list[tuple[Path, JobRecord]]:
     finished = [f for f in finished if record_is_of(f, results_digest(OmegaConf.load(f / "params.yaml")))]
     for folder in sorted(set(folders) - set(finished)):
         logger.warning("%s: not finished (no %s or metrics): left out", folder, JOB_RECORD)
+    records = {folder: record_of(folder) for folder in finished}
+    ran_on: dict[int, set[str | None]] = {}
+    for folder, record in records.items():
+        if _provenance_rank(folder) == 0:
+            ran_on.setdefault(record.seed, set()).add(record.platform_key)
+
+    def order(folder: Path) -> tuple[bool, int, Path]:
+        record = records[folder]
+        of_the_seeds_platform = record.seed not in ran_on or record.platform_key in ran_on[record.seed]
+        return of_the_seeds_platform, -_provenance_rank(folder), folder
+
     chosen: dict[str, tuple[Path, JobRecord]] = {}
-    for folder in sorted(finished, key=lambda f: (-_provenance_rank(f), f)):
-        record = record_of(folder)
+    for folder in sorted(finished, key=order):
+        record = records[folder]
         name = record_file_name(record)
         if name in chosen:
             logger.info("%s holds the same job as %s: %s is taken", folder.name, chosen[name][0].name, folder.name)
