@@ -1,5 +1,6 @@
-"""The paper's claims, per world, judged from the committed job records of the studies (issue 12), and
-issue 13's labelling targets (:mod:`ippal.report.label_findings`).
+"""The paper's claims, per world, judged from the committed job records of the studies (issue 12), issue 13's
+labelling targets (:mod:`ippal.report.label_findings`) and the robustness axes, start corner and initialisation
+(:mod:`ippal.report.robustness_findings`).
 
 Each claim is a set of *comparisons*: a treatment group against a reference group of one source study
 (``docs/studies/<study>/jobs/*.json`` and ``docs/studies/<study>_<world>/``), paired seed by seed
@@ -63,6 +64,7 @@ SWEEPS: dict[str, tuple[str, ...]] = {
     "study_acquisition": ("study_acquisition",),
     "study_mapping": ("study_mapping",),
     "study_labelling": ("study_labelling",),
+    "study_robustness": ("study_robustness",),
 }
 """Source study -> the experiment presets (``conf/experiment/<preset>.yaml``) whose sweep produces its records."""
 
@@ -364,7 +366,7 @@ def _mechanism_words(
     measured = {c: v for c, v in versus.items() if v["result"] != "not measured"}
     if not measured:
         return f"{planner}: no {' / '.join(CONTROLS)} jobs of this planner in {claim.study}: not measured."
-    numbers = "; ".join(f"bald_mc − {c}: {_diff(v['auc_miou'])}" for c, v in measured.items())
+    numbers = "; ".join(f"bald_mc − {c}: {difference_text(v['auc_miou'])}" for c, v in measured.items())
     missing = [c for c in CONTROLS if c not in measured]
     tail = f" ({', '.join(missing)} not measured)" if missing else ""
     lost = [c for c, v in measured.items() if v["result"] == "below"]
@@ -376,7 +378,7 @@ def _mechanism_words(
         own = {c: list(without.get(c, [])) for c in unbeaten}
         shown = [c for c in unbeaten if own[c] and all(r["result"] == "above" for r in own[c])]
         own_text = "; ".join(
-            f"with {c} vs {_reference_name(r['reference'], claim)}: {_diff(r['auc_miou'])}"
+            f"with {c} vs {_reference_name(r['reference'], claim)}: {difference_text(r['auc_miou'])}"
             for c in unbeaten
             for r in own[c]
         )
@@ -456,11 +458,16 @@ def findings(root: Path) -> dict[str, Any]:
         world: label_targets([r for r in sources["study_labelling"] if r.config["dataset"] == world])
         for world in worlds
     }
-    return {"studies": folders, "worlds": worlds, "labelling": labelling}
+    from ippal.report.robustness_findings import robustness
+
+    robust = {
+        world: robustness([r for r in sources["study_robustness"] if r.config["dataset"] == world]) for world in worlds
+    }
+    return {"studies": folders, "worlds": worlds, "labelling": labelling, "robustness": robust}
 
 
 # --------------------------------------------------------------------------- rendering
-def _diff(d: Mapping[str, Any]) -> str:
+def difference_text(d: Mapping[str, Any]) -> str:
     if d["n"] == 0:
         return "no pairs"
     if d["n"] < 2 or not math.isfinite(d["half"]):
@@ -469,7 +476,7 @@ def _diff(d: Mapping[str, Any]) -> str:
     return f"{d['mean']:+.3f} [{lo:+.3f}, {hi:+.3f}] (n={d['n']})"
 
 
-def _reach(r: Mapping[str, Any]) -> str:
+def reach_text(r: Mapping[str, Any]) -> str:
     reach = r["to_reach"]
     if not reach["of"]:
         return "—"
@@ -523,8 +530,8 @@ def markdown(data: Mapping[str, Any]) -> str:
     lines += [
         "",
         "Sources: C1 and C3 from study_planners, C2 from study_mapping, C4 from study_acquisition, the labelling "
-        "targets (issue 13) from study_labelling (`<study>_<world>` folders for another world, e.g. "
-        "study_planners_dubai); study_robustness is not used here.",
+        "targets (issue 13) from study_labelling, the start corner and the initialisation (R1) from "
+        "study_robustness (`<study>_<world>` folders for another world, e.g. study_planners_dubai).",
         "",
         RULE,
         "",
@@ -553,11 +560,11 @@ def markdown(data: Mapping[str, Any]) -> str:
                 cells = [
                     r["label"] + ("" if r["required"] else " (optional)"),
                     str(r["auc_miou"]["n"]) + _unpaired_text(r.get("other_platform_pairs")),
-                    _diff(r["auc_miou"]),
-                    _diff(r["final_miou"]),
+                    difference_text(r["auc_miou"]),
+                    difference_text(r["final_miou"]),
                     f"{span[0]:.0f}–{span[1]:.0f}" if span else "—",
                 ]
-                cells += [_reach(r)] if reach else []
+                cells += [reach_text(r)] if reach else []
                 lines.append("| " + " | ".join([*cells, r["result"]]) + " |")
             lines.append("")
             lines += _class_lines(c["comparisons"])
@@ -571,6 +578,10 @@ def markdown(data: Mapping[str, Any]) -> str:
             from ippal.report.label_findings import markdown_lines
 
             lines += markdown_lines(world, data["labelling"][world])
+        if world in data.get("robustness", {}):
+            from ippal.report.robustness_findings import markdown_lines as robustness_lines
+
+            lines += robustness_lines(world, data["robustness"][world])
     return "\n".join(lines).rstrip("\n") + "\n"
 
 
