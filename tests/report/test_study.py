@@ -182,6 +182,11 @@ def test_collect_copies_finished_jobs_and_merges_sweeps(tmp_path):
     assert record_of(tmp_path / "sweeps/a/1-cmaes").to_dict() == json.loads(
         next((dest / "jobs").glob("cmaes-*.json")).read_text()
     )
+    coverage = next((dest / "jobs").glob("coverage-*.json"))
+    before = coverage.read_text()
+    shutil.copytree(tmp_path / "sweeps/b/5-coverage", tmp_path / "sweeps/c/7-coverage", symlinks=True)
+    collect(tmp_path / "sweeps" / "c", dest)  # the same results under another folder name: the file is kept
+    assert coverage.read_text() == before and json.loads(before)["job"] == "5-coverage"
     shutil.rmtree(tmp_path / "sweeps")  # the report needs only the records
     study.main(["--all", str(tmp_path / "docs" / "studies")])
     text = (dest / "report.md").read_text()

@@ -343,9 +343,16 @@ def collect(sweep_dir: Path, dest: Path) -> list[Path]:
     written = []
     for folder, record in jobs:
         path = jobs_dir / record_file_name(record)
+        data = record.to_dict()
         if path.exists():
+            committed = read_json(path)
+            if isinstance(committed, Mapping) and committed == {**data, "job": committed.get("job")}:
+                # The same results under another sweep folder name (a restore numbers the grid anew): keep the
+                # committed file, so that collecting again changes nothing in git.
+                written.append(path)
+                continue
             logger.info("%s replaces %s (the same job)", folder.name, path.name)
-        write_json(path, record.to_dict())
+        write_json(path, data)
         written.append(path)
     logger.info("collected %d finished jobs of %s into %s", len(written), sweep_dir, jobs_dir)
     return written
